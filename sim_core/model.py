@@ -64,6 +64,30 @@ class ModelParams:
         )
 
 
+class ParamStore:
+    """The twin's model parameters, held once.
+
+    Every part of a twin (plant, sensors, estimator, controllers, survey taker, guidance) keeps a
+    reference to the one store and reads `store.params` where it uses them, so a bent-sub change
+    (`set`) reaches all of them at once and no part can keep an old α. `version` counts the
+    changes: a part that caches something derived from the parameters keys the cache by it.
+    CasADi functions take the numbers as inputs rather than baking them in, so a change never
+    rebuilds a function on the session thread.
+    """
+
+    def __init__(self, params: ModelParams):
+        self._params = params
+        self.version = 0
+
+    @property
+    def params(self) -> ModelParams:
+        return self._params
+
+    def set(self, params: ModelParams) -> None:
+        self._params = params
+        self.version += 1
+
+
 def hoist_gain(lead_m: float, screw_diameter_m: float) -> float:
     """k_hm = lead/(60·π·d_bs): hoisting speed (m/s) per motor RPM (thesis eq. 6.26)."""
     return lead_m / (60.0 * math.pi * screw_diameter_m)
