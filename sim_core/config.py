@@ -243,13 +243,32 @@ class EstimatorConfig(_Strict):
         description="filterpy's ExtendedKalmanFilter, or the same equations as one compiled "
         "CasADi function (several times faster; tested to agree)",
     )
-    p0: float = Field(0.003, gt=0.0, description="initial covariance, each state")
-    q_angle: float = Field(1e-7, ge=0.0, description="process covariance per step, angles")
-    q_pos: float = Field(1e-9, ge=0.0, description="process covariance per step, position")
-    r_angle: float = Field(1e-4, gt=0.0, description="measurement covariance, angles")
+    tuning: Literal["noise_model", "manual"] = Field(
+        "noise_model",
+        description="noise_model: P0, Q and R from the scenario's noise section (sensors, "
+        "process noise, biases); manual: the thesis's hand tuning below (p0, q_*, r_angle)",
+    )
     estimate_bias: bool = Field(True, description="augment with accelerometer-bias states")
-    q_bias: float = Field(1e-12, ge=0.0)
-    p0_bias: float = Field(0.01, gt=0.0)
+    estimate_mag_bias: bool = Field(
+        True, description="augment with the roll (magnetometer) bias state (noise_model)"
+    )
+    p0_pos_m: float = Field(
+        1e-4, gt=0.0, description="noise_model: initial position std (the start is the origin)"
+    )
+    p0_tilt_rad: float = Field(0.01, gt=0.0, description="noise_model: initial θ, ψ std")
+    p0_roll_rad: float = Field(0.5, gt=0.0, description="noise_model: initial roll std")
+    q_floor_per_s: float = Field(
+        1e-12, ge=0.0, description="noise_model: process-noise floor (units²/s), every step"
+    )
+    r_floor_rad: float = Field(
+        1e-4, gt=0.0, description="noise_model: angle-measurement std floor (resolution)"
+    )
+    p0: float = Field(0.003, gt=0.0, description="manual: initial covariance, each state")
+    q_angle: float = Field(1e-7, ge=0.0, description="manual: process covariance per step, angles")
+    q_pos: float = Field(1e-9, ge=0.0, description="manual: process covariance per step, position")
+    r_angle: float = Field(1e-4, gt=0.0, description="manual: measurement covariance, angles")
+    q_bias: float = Field(1e-12, ge=0.0, description="manual: bias process covariance per step")
+    p0_bias: float = Field(0.01, gt=0.0, description="manual: initial bias covariance")
 
 
 class PathConfig(_Strict):
