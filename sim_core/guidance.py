@@ -18,11 +18,11 @@ Tool face conventions (all vectors in {I}: x north, y east, z down):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sim_core.frames import TWO_PI, inclination_azimuth
+from sim_core.frames import TWO_PI, bit_direction_i, inclination_azimuth, wrap_to_pi
 
 
 @dataclass(frozen=True)
@@ -189,6 +189,8 @@ class TargetGuidance:
     tool_face_mode: str  # "gravity" or "magnetic": which one to set
     tool_face_rad: float  # the tool face to set, in `tool_face_mode`
     remaining: bool  # False once the bit is deeper (TVD) than the target or flagged passed
+    dls_required_std_rad_m: float = math.nan  # ± (1σ) from the estimate's covariance, rad/m
+    tool_face_std_rad: float = math.nan  # ± (1σ) of the tool face to set, rad
 
     def as_dict(self) -> dict:
         """Rig-floor numbers in display units (°/m, degrees, m); None for undefined angles."""
@@ -210,6 +212,8 @@ class TargetGuidance:
             "tool_face_deg": deg(self.tool_face_rad),
             "tool_face_mode": self.tool_face_mode,
             "remaining": self.remaining,
+            "dls_required_std_deg_m": deg(self.dls_required_std_rad_m),
+            "tool_face_std_deg": deg(self.tool_face_std_rad),
         }
 
 
@@ -282,4 +286,131 @@ def guidance_for_targets(
                 remaining=not (mask[k] or p[2] > tgt[2]),
             )
         )
+    return out
+
+
+# ----------------------------------------------------------------------------- hole direction
+TANGENT_MEMORY_M = 0.003  # hole direction: exponential memory over this much new hole
+
+
+class HoleDirection:
+    """Hole direction at the bit in {I}: an exponential memory, over TANGENT_MEMORY_M of new
+    hole, of the direction the bit drilled each step (vertical before the bit moves).
+
+    `update_attitude` feeds the bit direction R·Ry(α)·e1 of an attitude (φ, θ, ψ) in {Ic} with
+    the step's MD increment: the direction the model drills in, free of the position noise of
+    the increments themselves (for the estimate: the filter's attitude; for the truth: the true
+    attitude and the true increment). `update` feeds a bit position instead and uses its
+    increment (the direction of the bit's recent motion).
+    """
+
+    def __init__(self, memory_m: float = TANGENT_MEMORY_M) -> None:
+        self.memory = memory_m
+        self.v = np.array([0.0, 0.0, 1.0]) * memory_m
+        self.last_i = np.zeros(3)
+
+    def update(self, bit_i: np.ndarray) -> np.ndarray:
+        """Feed the bit position now; returns the unit hole direction."""
+        d = bit_i - self.last_i
+        step = math.sqrt(float(d @ d))
+        if step > 0.0:
+            self.v = self.v * math.exp(-step / self.memory) + d
+            self.last_i = bit_i
+        return self.unit
+
+    def update_attitude(
+        self, phi: float, theta: float, psi: float, alpha_rad: float, md_increment_m: float
+    ) -> np.ndarray:
+        """Feed the attitude ({Ic}, rad) and the MD drilled this step (m); returns the unit."""
+        if md_increment_m > 0.0:
+            d = bit_direction_i(phi, theta, psi, alpha_rad)
+            self.v = self.v * math.exp(-md_increment_m / self.memory) + md_increment_m * d
+        return self.unit
+
+    @property
+    def unit(self) -> np.ndarray:
+        return self.v / math.sqrt(float(self.v @ self.v))
+
+
+def bit_direction_jacobian(phi: float, theta: float, psi: float, alpha_rad: float) -> np.ndarray:
+    """∂(bit direction in {I})/∂(φ, θ, ψ), 3×3 (central differences of `bit_direction_i`)."""
+    h = 1e-6
+    x = np.array([phi, theta, psi], dtype=float)
+    jac = np.empty((3, 3))
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = h
+        jac[:, j] = (
+            bit_direction_i(*(x + e), alpha_rad) - bit_direction_i(*(x - e), alpha_rad)
+        ) / (2.0 * h)
+    return jac
+
+
+def position_direction_cov(
+    p_c: np.ndarray, attitude: np.ndarray, alpha_rad: float, r_i_ic: np.ndarray
+) -> np.ndarray:
+    """6×6 covariance of (bit position, hole direction) in {I} from the filter's covariance.
+
+    `p_c`: the filter's covariance with position rows 0–2 and attitude rows 3–5 ({Ic}, m, rad);
+    `attitude`: (φ, θ, ψ); `r_i_ic`: the rotation {Ic} → {I}. The hole direction's error is
+    that of the bit direction R·Ry(α)·e1 at this attitude (first order).
+    """
+    jd = bit_direction_jacobian(
+        float(attitude[0]), float(attitude[1]), float(attitude[2]), alpha_rad
+    )
+    jac = np.zeros((6, 6))
+    jac[0:3, 0:3] = r_i_ic
+    jac[3:6, 3:6] = jd
+    return jac @ np.asarray(p_c, dtype=float)[0:6, 0:6] @ jac.T
+
+
+# ----------------------------------------------------------------------------- uncertainty
+def _dls_and_tool_face(p, t, target, magnetic: bool) -> tuple[float, float]:
+    arc = arc_to_target(p, t, target)
+    if not (arc.across_m > 0.0 and math.isfinite(arc.dls_rad_m)):
+        return arc.dls_rad_m, math.nan
+    tf = tool_face_magnetic(arc.bend_dir_i) if magnetic else tool_face_gravity(t, arc.bend_dir_i)
+    return arc.dls_rad_m, tf
+
+
+def guidance_std(
+    g: TargetGuidance, p_i: np.ndarray, t_i: np.ndarray, cov_pt_i: np.ndarray
+) -> tuple[float, float]:
+    """(σ of DLS required in rad/m, σ of the tool face to set in rad) for one target.
+
+    First-order propagation of the 6×6 covariance of (bit position, hole direction) in {I}
+    through the guidance's arc (SPEC §9), by central differences: σ² = J·Σ·Jᵀ. The tool face
+    is the one `g` says to set (gravity or magnetic); nan where it is undefined.
+    """
+    p = np.asarray(p_i, dtype=float)
+    t = np.asarray(t_i, dtype=float)
+    tgt = np.asarray(g.target_i, dtype=float)
+    magnetic = g.tool_face_mode == "magnetic"
+    x0 = np.concatenate([p, t])
+    jac = np.zeros((2, 6))
+    for j in range(6):
+        h = 1e-6 if j < 3 else 1e-7
+        xp, xm = x0.copy(), x0.copy()
+        xp[j] += h
+        xm[j] -= h
+        dp, tp = _dls_and_tool_face(xp[0:3], xp[3:6], tgt, magnetic)
+        dm, tm = _dls_and_tool_face(xm[0:3], xm[3:6], tgt, magnetic)
+        jac[0, j] = (dp - dm) / (2.0 * h)
+        jac[1, j] = float(wrap_to_pi(tp - tm)) / (2.0 * h)
+    cov = jac @ np.asarray(cov_pt_i, dtype=float) @ jac.T
+    s_dls = math.sqrt(max(cov[0, 0], 0.0)) if math.isfinite(cov[0, 0]) else math.nan
+    s_tf = math.sqrt(max(cov[1, 1], 0.0)) if math.isfinite(cov[1, 1]) else math.nan
+    return s_dls, s_tf
+
+
+def with_std(
+    guidance: list[TargetGuidance], p_i: np.ndarray, t_i: np.ndarray, cov_pt_i: np.ndarray
+) -> list[TargetGuidance]:
+    """The same guidance with its ± (1σ, `guidance_std`) filled in for the remaining targets."""
+    out = []
+    for g in guidance:
+        if g.remaining:
+            s_dls, s_tf = guidance_std(g, p_i, t_i, cov_pt_i)
+            g = replace(g, dls_required_std_rad_m=s_dls, tool_face_std_rad=s_tf)
+        out.append(g)
     return out

@@ -213,3 +213,54 @@ def test_mode_threshold_is_a_parameter():
     )
     assert g.tool_face_mode == "magnetic"
     assert g.tool_face_rad == g.tool_face_magnetic_rad
+
+
+# ----------------------------------------------------------------------------- uncertainty
+def test_hole_direction_from_a_fixed_attitude_is_the_bit_direction():
+    from sim_core.frames import bit_direction_i
+    from sim_core.guidance import HoleDirection
+
+    hd = HoleDirection()
+    for _ in range(200):
+        u = hd.update_attitude(0.4, 0.2, -0.1, 0.09, 1e-4)
+    np.testing.assert_allclose(u, bit_direction_i(0.4, 0.2, -0.1, 0.09), atol=1e-3)
+    assert hd.update_attitude(3.0, 0.0, 0.0, 0.09, 0.0) is not None  # no MD: unchanged
+    np.testing.assert_allclose(hd.unit, u, atol=1e-15)
+
+
+def test_guidance_std_matches_monte_carlo_and_the_closed_form_dls_gradient():
+    from sim_core.guidance import guidance_std
+
+    rng = np.random.default_rng(3)
+    p = np.array([0.02, 0.01, 0.3])
+    t = np.array([0.15, 0.05, 0.98])
+    t /= np.linalg.norm(t)
+    target = np.array([0.07, 0.0, 0.5])
+    g = guidance_for_targets(p, t, [target], 0.75)[0]
+    a = rng.normal(size=(6, 6))
+    cov = a @ a.T * 1e-7
+    s_dls, s_tf = guidance_std(g, p, t, cov)
+    # closed form: ∂DLS/∂p = (−2n + 4a·d/D²)/D², ∂DLS/∂t = −2(d·t)·n/D² (δt ⟂ t)
+    d = target - p
+    dist = np.linalg.norm(d)
+    along = d @ t
+    perp = d - along * t
+    across = np.linalg.norm(perp)
+    n = perp / across
+    g_p = (-2.0 * n + 4.0 * across * d / dist**2) / dist**2
+    g_t = -2.0 * along * n / dist**2
+    proj = np.eye(3) - np.outer(t, t)  # a unit tangent only moves across itself
+    jac = np.concatenate([g_p, proj @ g_t])
+    pt = np.zeros((6, 6))
+    pt[0:3, 0:3] = np.eye(3)
+    pt[3:6, 3:6] = proj
+    want = float(np.sqrt(jac @ (pt @ cov @ pt.T) @ jac))
+    assert s_dls == pytest.approx(want, rel=0.05)
+    samples = rng.multivariate_normal(np.concatenate([p, t]), cov, size=4000)
+    dls, tf = [], []
+    for x in samples:
+        gx = guidance_for_targets(x[0:3], x[3:6], [target], 0.75)[0]
+        dls.append(gx.dls_required_rad_m)
+        tf.append(math.remainder(gx.tool_face_rad - g.tool_face_rad, 2 * math.pi))
+    assert np.std(dls) == pytest.approx(s_dls, rel=0.1)
+    assert np.std(tf) == pytest.approx(s_tf, rel=0.1)

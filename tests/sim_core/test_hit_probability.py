@@ -1,0 +1,104 @@
+"""Hit probability: the disc integral of a 2-D Gaussian, the forecast crossing, calibration tools."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim_core.hit_probability import (
+    ProcessNoise,
+    brier_score,
+    forecast_crossing,
+    plane_basis,
+    probability_within,
+    reliability_table,
+)
+
+
+@pytest.mark.parametrize("sigma", [1e-4, 2e-3, 0.05])
+def test_centred_isotropic_gaussian_has_the_rayleigh_closed_form(sigma):
+    r = 0.01
+    want = 1.0 - math.exp(-(r**2) / (2.0 * sigma**2))
+    got = probability_within(np.zeros(2), np.eye(2) * sigma**2, r)
+    assert got == pytest.approx(want, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("mean", "cov"),
+    [
+        ([0.006, -0.002], [[4e-5, 1.5e-5], [1.5e-5, 1e-5]]),
+        ([0.0, 0.012], [[1e-6, 0.0], [0.0, 9e-5]]),
+        ([0.02, 0.0], [[2e-4, 0.0], [0.0, 2e-4]]),
+    ],
+)
+def test_offset_anisotropic_gaussian_matches_monte_carlo(mean, cov):
+    rng = np.random.default_rng(7)
+    x = rng.multivariate_normal(mean, cov, size=400_000)
+    mc = float(np.mean(np.linalg.norm(x, axis=1) <= 0.01))
+    assert probability_within(np.array(mean), np.array(cov), 0.01) == pytest.approx(mc, abs=3e-3)
+
+
+def test_a_sharp_estimate_is_certain_inside_and_outside():
+    tiny = np.eye(2) * 1e-14
+    assert probability_within(np.array([0.004, 0.0]), tiny, 0.005) == pytest.approx(1.0)
+    assert probability_within(np.array([0.006, 0.0]), tiny, 0.005) == pytest.approx(0.0)
+    assert probability_within(np.zeros(2), tiny, 0.0) == 0.0
+
+
+def test_plane_basis_is_orthonormal_and_normal_to_the_direction():
+    for t in ([0, 0, 1.0], [1.0, 0, 0], [0.3, -0.2, 0.9]):
+        b = plane_basis(np.array(t))
+        tu = np.array(t) / np.linalg.norm(t)
+        np.testing.assert_allclose(b @ b.T, np.eye(2), atol=1e-12)
+        np.testing.assert_allclose(b @ tu, 0.0, atol=1e-12)
+
+
+def test_forecast_straight_ahead_carries_position_and_direction_errors():
+    p = np.zeros(3)
+    t = np.array([0.0, 0.0, 1.0])
+    target = np.array([0.0, 0.0, 0.3])
+    cov = np.zeros((6, 6))
+    cov[0:3, 0:3] = np.eye(3) * 1e-6
+    cov[3:6, 3:6] = np.diag([1e-4, 4e-4, 0.0])
+    c = forecast_crossing(0, p, t, cov, target, 0.75, ProcessNoise())
+    assert c.arc_length_m == pytest.approx(0.3, rel=1e-6)
+    np.testing.assert_allclose(c.offset_2d, 0.0, atol=1e-9)
+    # across-hole variances: position 1e-6 plus (0.3 m)²·direction variance
+    got = sorted(np.linalg.eigvalsh(c.cov_2d))
+    np.testing.assert_allclose(got, [1e-6 + 0.09 * 1e-4, 1e-6 + 0.09 * 4e-4], rtol=1e-6)
+
+
+def test_forecast_adds_process_noise_over_the_time_to_the_target():
+    t = np.array([0.0, 0.0, 1.0])
+    noise = ProcessNoise(w_pos_m2_s=1e-8, w_angle_rad2_s=1e-8, rop_m_s=1e-3)
+    c = forecast_crossing(0, np.zeros(3), t, np.zeros((6, 6)), np.array([0, 0, 0.3]), 0.75, noise)
+    time_s = 300.0
+    want = 1e-8 * time_s + 1e-8 * 1e-6 * time_s**3 / 3.0
+    np.testing.assert_allclose(np.linalg.eigvalsh(c.cov_2d), [want, want], rtol=1e-6)
+
+
+def test_forecast_follows_the_arc_to_a_reachable_target_and_stops_short_of_an_unreachable_one():
+    t = np.array([0.0, 0.0, 1.0])
+    zero = np.zeros((6, 6))
+    reach = forecast_crossing(
+        0, np.zeros(3), t, zero, np.array([0.01, 0, 0.2]), 0.75, ProcessNoise()
+    )
+    assert reach.miss_m < 1e-6
+    far = forecast_crossing(0, np.zeros(3), t, zero, np.array([0.05, 0, 0.2]), 0.3, ProcessNoise())
+    # the best arc at κ = 0.3 rad/m: the miss is the distance from the target to that circle
+    centre = np.array([1 / 0.3, 0.0, 0.0])
+    want = abs(np.linalg.norm(np.array([0.05, 0, 0.2]) - centre) - 1 / 0.3)
+    assert far.miss_m == pytest.approx(want, rel=1e-4)
+
+
+def test_calibration_tools():
+    p = np.array([0.05, 0.15, 0.9, 0.95, 0.5])
+    o = np.array([0, 0, 1, 1, 1])
+    assert brier_score(p, o) == pytest.approx(np.mean((p - o) ** 2))
+    rows = reliability_table(p, o, bins=5)
+    assert [r["count"] for r in rows] == [2, 0, 1, 0, 2]
+    assert rows[0]["mean_predicted"] == pytest.approx(0.10)
+    assert rows[4]["observed"] == pytest.approx(1.0)
+    assert math.isnan(rows[1]["observed"])
