@@ -326,7 +326,9 @@ class EKFEstimator:
         self.wob = 0.0
         self._wob_step = 0.0  # WOB over the step being predicted (the plant's: last tick's)
 
-    def step(self, m: Measurement) -> Estimate:
+    def step(self, m: Measurement, update: bool = True) -> Estimate:
+        """Predict with the tick's inputs, then update with its IMU reading (`update` False:
+        predict only, e.g. while a survey station collects the readings it will average)."""
         dt = self.dt
         inc, self.rop, self.bit_md, self.on_bottom = self.depth.update(m, dt)
         ekf = self.ekf
@@ -336,6 +338,11 @@ class EKFEstimator:
         wob = self._wob_step
         self._wob_step = max(m.wob_n, 0.0)
         self.wob = m.wob_n
+        if not update:
+            x_next, fx, _, _ = _functions("model", dt)(ekf.x, m.td_rpm, inc / dt, wob, pv)
+            ekf.x = x_next.copy()
+            ekf.P = fx @ ekf.P @ fx.T + np.diag(q)
+            return self.estimate()
         if self.cfg.backend == "casadi":
             x_post, p_post = self._fn(ekf.x, m.td_rpm, inc / dt, wob, pv, ekf.P, q, self.model.r, z)
             ekf.x = x_post.copy()
@@ -348,6 +355,28 @@ class EKFEstimator:
         ekf.P = fx @ ekf.P @ fx.T + ekf.Q
         ekf.R = measurement_covariance(self.model.r, hx)
         # keep the roll state next to the measured roll (the rig's roll is unwrapped)
+        ekf.update(z, HJacobian=lambda _x: hx, Hx=lambda _x: h, residual=_angle_residual)
+        return self.estimate()
+
+    def station_update(self, z_mean: np.ndarray, n_samples: int) -> Estimate:
+        """Update with a survey station: the mean (φ_m, θ_m, ψ_m) of `n_samples` IMU readings
+        taken at rest, as one measurement with the covariance of that mean, R/N.
+
+        The filter must not also have used those readings (`step(m, update=False)` over the
+        window): a station then carries their information once, as N updates at rest would.
+        """
+        ekf = self.ekf
+        pv = self._param_values()
+        z = np.asarray(z_mean, dtype=float)
+        r = self.model.r / max(int(n_samples), 1)
+        zero_q = np.zeros(self.nx)
+        if self.cfg.backend == "casadi":
+            x_post, p_post = self._fn(ekf.x, 0.0, 0.0, self._wob_step, pv, ekf.P, zero_q, r, z)
+            ekf.x = x_post.copy()
+            ekf.P = p_post.copy()
+            return self.estimate()
+        _, _, h, hx = (a.copy() for a in self._fn(ekf.x, 0.0, 0.0, self._wob_step, pv))
+        ekf.R = measurement_covariance(r, hx)
         ekf.update(z, HJacobian=lambda _x: hx, Hx=lambda _x: h, residual=_angle_residual)
         return self.estimate()
 

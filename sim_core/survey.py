@@ -33,7 +33,8 @@ class SurveyStation:
     """One survey station: MD (m), inclination and azimuth (rad); optional survey extras.
 
     tool_face_rad: tool face at the survey (rad), gravity_total: total gravity measured (m/s²,
-    for survey qualification), t_s: time of the survey (s).
+    for survey qualification), t_s: time of the survey (s), sigma_inc_rad / sigma_az_rad: the
+    station's 1σ from the survey error model (rad).
     """
 
     md_m: float
@@ -42,6 +43,8 @@ class SurveyStation:
     tool_face_rad: float | None = None
     gravity_total: float | None = None
     t_s: float | None = None
+    sigma_inc_rad: float | None = None  # 1σ of the inclination, from the survey error model
+    sigma_az_rad: float | None = None  # 1σ of the azimuth
 
     @property
     def tangent_i(self) -> np.ndarray:
@@ -163,20 +166,32 @@ SURVEY_COLUMNS = (
     "east_m",
     "dls_deg_m",
     "dls_deg_30m",
+    "sigma_inc_deg",
+    "sigma_az_deg",
+    "sigma_north_m",
+    "sigma_east_m",
+    "sigma_tvd_m",
     "kind",
 )
+
+
+def _deg(a: float | None) -> float:
+    return math.nan if a is None else math.degrees(a)
 
 
 def survey_table(
     stations: Sequence[SurveyStation],
     start_i: Sequence[float] = (0.0, 0.0, 0.0),
     n_projected: int = 0,
+    position_cov_i: Sequence[np.ndarray] | None = None,
 ) -> list[dict]:
     """Rows (dicts keyed by `SURVEY_COLUMNS`) of the survey.
 
     DLS of a row is that of the interval ending at the station (0 at the first), in °/m and
     °/30 m. TVD, north, east are z, x, y in {I} (m). The last `n_projected` rows are marked
-    kind "projected" (e.g. the station projected to the bit), the others "survey".
+    kind "projected" (e.g. the station projected to the bit), the others "survey". The σ
+    columns are the error model's 1σ: the station's own (inclination, azimuth; nan when not
+    given) and, with `position_cov_i` (one 3×3 {I} covariance per station, m²), its position's.
     """
     pos = minimum_curvature(stations, start_i)
     dls = np.concatenate([[0.0], dls_rad_m(stations)]) if len(stations) else np.zeros(0)
@@ -194,10 +209,20 @@ def survey_table(
                 "east_m": float(p[1]),
                 "dls_deg_m": deg_m,
                 "dls_deg_30m": 30.0 * deg_m,
+                "sigma_inc_deg": _deg(s.sigma_inc_rad),
+                "sigma_az_deg": _deg(s.sigma_az_rad),
+                **_position_sigmas(position_cov_i, k),
                 "kind": "projected" if k >= n - n_projected else "survey",
             }
         )
     return rows
+
+
+def _position_sigmas(cov: Sequence[np.ndarray] | None, k: int) -> dict[str, float]:
+    if cov is None or k >= len(cov):
+        return {"sigma_north_m": math.nan, "sigma_east_m": math.nan, "sigma_tvd_m": math.nan}
+    d = np.sqrt(np.clip(np.diag(np.asarray(cov[k], dtype=float)), 0.0, None))
+    return {"sigma_north_m": float(d[0]), "sigma_east_m": float(d[1]), "sigma_tvd_m": float(d[2])}
 
 
 HEADER_DEFAULTS = {
@@ -206,7 +231,8 @@ HEADER_DEFAULTS = {
     "dip_deg": "not given",
     "total_field_nT": "not given",
     "error_model": "not given",
-    "units": "md, tvd, north, east in m; inclination, azimuth in deg; dls in deg/m and deg/30m",
+    "units": "md, tvd, north, east in m; inclination, azimuth in deg; dls in deg/m and deg/30m; "
+    "sigma_* are 1-sigma of the error model (nan: not given)",
 }
 
 
@@ -215,6 +241,7 @@ def survey_csv_string(
     header: Mapping[str, object],
     projected: SurveyStation | None = None,
     start_i: Sequence[float] = (0.0, 0.0, 0.0),
+    position_cov_i: Sequence[np.ndarray] | None = None,
 ) -> str:
     """The definitive survey as CSV text (SPEC §13).
 
@@ -224,7 +251,12 @@ def survey_csv_string(
     optional last station `projected` to the bit is flagged kind "projected".
     """
     all_stations = list(stations) + ([projected] if projected is not None else [])
-    rows = survey_table(all_stations, start_i, n_projected=1 if projected is not None else 0)
+    rows = survey_table(
+        all_stations,
+        start_i,
+        n_projected=1 if projected is not None else 0,
+        position_cov_i=position_cov_i,
+    )
     meta = dict(HEADER_DEFAULTS)
     meta.update({str(k): v for k, v in header.items()})
     f = io.StringIO(newline="")

@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_core.config import Scenario
+from sim_core.config import NoiseConfig, Scenario
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.estimation import Estimate
 from sim_core.frames import bit_direction_i, body_axis_i, inclination_azimuth
@@ -92,7 +92,7 @@ class SurveyRecord:
     psi_std_rad: float
     bit_move_m: float  # how far the bit moved during the window
     tool_face_mode: str  # "gravity" or "magnetic"
-    bias_used: tuple[float, float]  # EKF accelerometer bias applied (g units)
+    bias_used: tuple[float, ...]  # EKF accelerometer bias applied (b_x, b_y, b_z; g units)
     gravity_total_m_s2: float | None = None  # physical IMU mode only
     magnetic_dip_deg: float | None = None  # physical IMU mode only
     qualified: bool = True
@@ -100,6 +100,8 @@ class SurveyRecord:
     retakes: int = 0
     position_i: tuple[float, float, float] | None = None  # by minimum curvature, {I}
     guidance: list = field(default_factory=list)  # from this station projected to the bit
+    error: StationError | None = None  # the error model's tilt errors at this station
+    position_cov_i: np.ndarray | None = None  # 3×3 (m²) of position_i, error model
 
     def as_dict(self) -> dict:
         s = self.station
@@ -124,15 +126,27 @@ class SurveyRecord:
             "qc_reason": self.qc_reason,
             "retakes": self.retakes,
             "position_i": self.position_i,
+            "sigma_inc_deg": _deg_or_none(s.sigma_inc_rad),
+            "sigma_az_deg": _deg_or_none(s.sigma_az_rad),
+            "position_sigma_m": None
+            if self.position_cov_i is None
+            else [math.sqrt(max(v, 0.0)) for v in np.diag(self.position_cov_i)],
         }
 
 
+def _deg_or_none(a: float | None) -> float | None:
+    return None if a is None or not math.isfinite(a) else math.degrees(a)
+
+
 def correct_tilt_for_bias(
-    phi: float, theta_m: float, psi_m: float, bias_yz, iterations: int = 6
+    phi: float, theta_m: float, psi_m: float, bias, iterations: int = 6
 ) -> tuple[float, float]:
-    """(θ, ψ) whose IMU reading with accelerometer bias (0, b_y, b_z) is (θ_m, ψ_m) (Newton)."""
-    b = (0.0, float(bias_yz[0]), float(bias_yz[1]))
-    if b[1] == 0.0 and b[2] == 0.0:
+    """(θ, ψ) whose IMU reading with accelerometer bias b is (θ_m, ψ_m) (Newton).
+
+    `bias`: (b_x, b_y, b_z) or (b_y, b_z) with b_x = 0 (g units, body frame).
+    """
+    b = tuple(float(v) for v in bias) if len(bias) == 3 else (0.0, float(bias[0]), float(bias[1]))
+    if b == (0.0, 0.0, 0.0):
         return theta_m, psi_m
     x = np.array([theta_m, psi_m], dtype=float)
     target = np.array([theta_m, psi_m])
@@ -148,6 +162,104 @@ def correct_tilt_for_bias(
         if float(np.max(np.abs(f0))) < 1e-12:
             break
     return float(x[0]), float(x[1])
+
+
+# ----------------------------------------------------------------------------- error model
+ERROR_MODEL = "drilltwin-MWD-1"
+
+
+def error_model_description(noise: NoiseConfig, n_samples: int | None = None) -> str:
+    """The survey error model in words, for the survey header (ISCWSA MWD idea, this IMU)."""
+    n = "N" if n_samples is None else str(n_samples)
+    return (
+        f"{ERROR_MODEL} (ISCWSA MWD style, fitted to the rig's IMU): accelerometer noise "
+        f"{noise.acc_noise:g} g per axis averaged over the {n} samples of a station (random, "
+        "station to station); accelerometer bias residual after the EKF's bias estimate "
+        "(systematic: one error for the whole well, each station weighted by its own "
+        "residual σ, prior bias "
+        f"{noise.acc_bias:g} g); roll-bias residual of the EKF (random; magnetometer bias "
+        f"{noise.mag_bias:g} rad, noise {noise.mag_noise:g} rad). Positions by minimum "
+        "curvature with the errors carried to first order (1σ)"
+    )
+
+
+@dataclass(frozen=True)
+class StationError:
+    """Error of one station's BHA tilt (θ, ψ in {Ic}, rad): random covariance (2×2) and the
+    systematic weights (2×3, rad per unit of a standard-normal bias error, shared by all
+    stations of the well)."""
+
+    theta_rad: float
+    psi_rad: float
+    random_cov: np.ndarray
+    bias_weights: np.ndarray
+
+    @property
+    def cov(self) -> np.ndarray:
+        """Total tilt covariance at this station (rad²)."""
+        return self.random_cov + self.bias_weights @ self.bias_weights.T
+
+    def inc_az_cov(self) -> np.ndarray:
+        """Covariance (2×2, rad²) of (inclination, azimuth) (azimuth is wide near vertical)."""
+        k = _inc_az_jacobian(self.theta_rad, self.psi_rad)
+        return k @ self.cov @ k.T
+
+
+def _inc_az(theta: float, psi: float) -> np.ndarray:
+    return np.array(inclination_azimuth(body_axis_i(theta, psi)))
+
+
+def _inc_az_jacobian(theta: float, psi: float) -> np.ndarray:
+    h = 1e-7
+    base = _inc_az(theta, psi)
+    k = np.empty((2, 2))
+    for j, (dt, dp) in enumerate(((h, 0.0), (0.0, h))):
+        d = _inc_az(theta + dt, psi + dp) - base
+        d[1] = math.remainder(d[1], 2.0 * math.pi)
+        k[:, j] = d / h
+    return k
+
+
+def _tilt_jacobians(phi: float, theta: float, psi: float, bias) -> tuple[np.ndarray, ...]:
+    """∂(θ_m, ψ_m)/∂(θ, ψ), ∂/∂b (2×3) and ∂/∂φ (2,) of the IMU model (central differences)."""
+    h = 1e-7
+    x0 = np.array([phi, theta, psi, *bias], dtype=float)
+
+    def f(x):
+        return np.array(gravity_tilt_angles(x[0], x[1], x[2], (x[3], x[4], x[5])))
+
+    cols = []
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = h
+        cols.append((f(x0 + e) - f(x0 - e)) / (2.0 * h))
+    jac = np.column_stack(cols)
+    return jac[:, 1:3], jac[:, 3:6], jac[:, 0]
+
+
+def station_error(
+    phi: float,
+    theta: float,
+    psi: float,
+    bias,
+    n_samples: int,
+    acc_noise: float,
+    bias_cov: np.ndarray,
+    roll_var: float,
+) -> StationError:
+    """Error of a station's tilt from the IMU model (the ISCWSA idea: each source's weight).
+
+    The station solves θ_m = h(φ, θ, ψ, b̂) for (θ, ψ) (`correct_tilt_for_bias`), so with
+    G = ∂h/∂(θ, ψ), J_b = ∂h/∂b, j_φ = ∂h/∂φ (2×2, 2×3, 2):
+        random      G⁻¹·(v_acc²/N·J_b·J_bᵀ + σ_φ²·j_φ·j_φᵀ)·G⁻ᵀ
+        systematic  G⁻¹·J_b·L,  L·Lᵀ = the residual bias covariance (EKF)
+    """
+    g, jb, jphi = _tilt_jacobians(phi, theta, psi, bias)
+    gi = np.linalg.inv(g)
+    rnd = acc_noise**2 / max(n_samples, 1) * (jb @ jb.T) + roll_var * np.outer(jphi, jphi)
+    w, v = np.linalg.eigh(0.5 * (bias_cov + bias_cov.T))
+    ell = v * np.sqrt(np.clip(w, 0.0, None))
+    return StationError(theta, psi, gi @ rnd @ gi.T, gi @ jb @ ell)
 
 
 class SurveyTaker:
@@ -188,10 +300,16 @@ class SurveyTaker:
         n = len(self.theta)
         if n == 0:
             raise ValueError("no IMU samples in the survey window")
-        phi = float(np.mean(self.phi))
+        # the roll the bias turns with: the measured roll less the EKF's roll bias
+        phi = float(np.mean(self.phi)) - est.mag_bias_rad
         th_m, ps_m = float(np.mean(self.theta)), float(np.mean(self.psi))
-        bias = (float(est.bias[0]), float(est.bias[1]))
+        bias = tuple(float(b) for b in est.acc_bias)
         theta, psi = correct_tilt_for_bias(phi, th_m, ps_m, bias)
+        p = est.p if est.p is not None else np.diag(np.concatenate([est.p_diag, np.zeros(4)]))
+        err = station_error(
+            phi, theta, psi, bias, n, self.sc.noise.acc_noise, p[6:9, 6:9], float(p[3, 3])
+        )
+        sig = np.sqrt(np.diag(err.inc_az_cov()))
         t_i = body_axis_i(theta, psi)
         inc, az = inclination_azimuth(t_i)
         bend = bit_direction_i(phi, theta, psi, self.alpha)
@@ -231,6 +349,8 @@ class SurveyTaker:
             tool_face_rad=tf,
             gravity_total=g_tot,
             t_s=t_s,
+            sigma_inc_rad=float(sig[0]),
+            sigma_az_rad=float(sig[1]),
         )
         return SurveyRecord(
             station=station,
@@ -248,6 +368,7 @@ class SurveyTaker:
             qualified=not reasons,
             qc_reason="; ".join(reasons),
             retakes=retakes,
+            error=err,
         )
 
 
@@ -261,13 +382,52 @@ class SurveyLog:
         self.records: list[SurveyRecord] = []
 
     def add(self, rec: SurveyRecord) -> SurveyRecord:
-        """Book a record; a qualified one deeper than the last station gets its position."""
+        """Book a record; a qualified one deeper than the last station gets its position
+        and the position's covariance from the error model."""
         self.records.append(rec)
         stations = self.stations()
         if rec.qualified and stations and stations[-1] is rec.station:
             p = minimum_curvature(stations, self.start_i)[-1]
             rec.position_i = (float(p[0]), float(p[1]), float(p[2]))
+            rec.position_cov_i = self.position_covariances()[-1]
         return rec
+
+    def position_covariances(self) -> np.ndarray:
+        """(N, 3, 3) covariance (m²) of `positions_i()` by the error model (ISCWSA idea).
+
+        Each station's tilt error moves every station below it; with D_k = ∂p/∂(θ, ψ)_k (by
+        central differences of minimum curvature), the random terms add station by station,
+        Σ_k D_k·C_k·D_kᵀ, and the systematic ones first as vectors, M = Σ_k D_k·W_k, then
+        M·Mᵀ. The tie-in is exact.
+        """
+        recs = self.definitive()
+        stations = self.stations()
+        n = len(stations)
+        cov = np.zeros((n, 3, 3))
+        if not recs:
+            return cov
+        sys_m = np.zeros((n, 3, 3))
+        h = 1e-7
+        for k, rec in enumerate(recs, start=1):
+            err = rec.error
+            if err is None:
+                continue
+            d = np.zeros((n, 3, 2))
+            for j in range(2):
+                cols = []
+                for sgn in (1.0, -1.0):
+                    th = err.theta_rad + (sgn * h if j == 0 else 0.0)
+                    ps = err.psi_rad + (sgn * h if j == 1 else 0.0)
+                    inc, az = inclination_azimuth(body_axis_i(th, ps))
+                    st = list(stations)
+                    st[k] = SurveyStation(
+                        md_m=stations[k].md_m, inclination_rad=inc, azimuth_rad=az
+                    )
+                    cols.append(minimum_curvature(st, self.start_i))
+                d[:, :, j] = (cols[0] - cols[1]) / (2.0 * h)
+            cov += np.einsum("nij,jk,nlk->nil", d, err.random_cov, d)
+            sys_m += np.einsum("nij,jk->nik", d, err.bias_weights)
+        return cov + np.einsum("nij,nkj->nik", sys_m, sys_m)
 
     def definitive(self) -> list[SurveyRecord]:
         """The qualified records in increasing MD (a station at or above the previous is

@@ -200,8 +200,14 @@ def test_survey_table_and_csv_roundtrip(tmp_path):
         "east_m",
         "dls_deg_m",
         "dls_deg_30m",
+        "sigma_inc_deg",
+        "sigma_az_deg",
+        "sigma_north_m",
+        "sigma_east_m",
+        "sigma_tvd_m",
         "kind",
     ]
+    assert math.isnan(back[0]["sigma_inc_deg"])  # no error model given for these stations
     assert back[-1]["md_m"] == pytest.approx(0.58)
     assert back[-2]["north_m"] == pytest.approx(rows[-1]["north_m"], abs=1e-6)
     # straight projection: last row = previous + 0.08 along the last tangent

@@ -150,20 +150,44 @@ def test_projection_to_bit_continues_the_last_arc_or_meets_the_bit_direction():
     np.testing.assert_allclose(p2, p, atol=1e-12)
 
 
-def test_ekf_position_update_moves_towards_the_measurement():
+@pytest.mark.parametrize("backend", ["casadi", "filterpy"])
+def test_a_station_update_carries_its_samples_information_once(backend):
+    """One station (the mean of N readings at rest, covariance R/N) ≈ N updates at rest."""
     from sim_core.config import EstimatorConfig
     from sim_core.estimation import EKFEstimator
     from sim_core.model import ModelParams
 
-    sc = load_scenario(SCENARIOS / "s3-competition.yaml")
-    ekf = EKFEstimator(EstimatorConfig(), ModelParams.from_scenario(sc), 0.1, 10.0)
-    p_before = ekf.ekf.P[0, 0]
-    est = ekf.position_update(np.array([0.01, 0.0, 0.1]), std_m=0.003)
-    # from x = 0 with P0 = 0.003 m² and R = 9e-6 m² (uncorrelated): x̂ = P0/(P0 + R)·z
-    gain = 0.003 / (0.003 + 0.003**2)
-    pos_i = np.array([-est.x[2], est.x[1], est.x[0]])
-    np.testing.assert_allclose(pos_i, gain * np.array([0.01, 0.0, 0.1]), atol=1e-12)
-    assert ekf.ekf.P[0, 0] < 0.01 * p_before
+    sc = load_scenario(SCENARIOS / "s3-competition-noisy.yaml")
+    cfg = EstimatorConfig(backend=backend)
+    params = ModelParams.from_scenario(sc)
+    rng = np.random.default_rng(4)
+    readings = [np.array([0.3, 0.12, -0.05]) + rng.normal(0.0, 0.01, 3) for _ in range(20)]
+    seq = EKFEstimator(cfg, params, 0.1, 10.0, sc.noise)
+    batch = EKFEstimator(cfg, params, 0.1, 10.0, sc.noise)
+    rest = _m(0.0, wob=0.0)
+    for _ in range(200):  # the same warm-up for both: a filter that has converged at rest
+        rest.imu_phi, rest.imu_theta, rest.imu_psi = readings[0] + rng.normal(0.0, 0.01, 3)
+        seq.step(rest)
+        batch.step(rest)
+    p_before = batch.ekf.P.copy()
+    for z in readings:
+        rest.imu_phi, rest.imu_theta, rest.imu_psi = z
+        seq.step(rest)
+        batch.step(rest, update=False)
+    np.testing.assert_allclose(batch.ekf.P, p_before, rtol=1e-3, atol=1e-12)  # nothing learnt
+    a = seq.estimate()
+    b = batch.station_update(np.mean(readings, axis=0), len(readings))
+    # the same to well within the posterior σ (the filter is nonlinear: the N updates each
+    # relinearise), the same σ
+    sd = np.sqrt(a.p_diag[3:10])
+    assert np.all(
+        np.abs(
+            np.r_[b.x[3:6], b.acc_bias, b.mag_bias_rad]
+            - np.r_[a.x[3:6], a.acc_bias, a.mag_bias_rad]
+        )
+        < 0.3 * sd
+    )
+    np.testing.assert_allclose(np.sqrt(b.p_diag[3:10]), sd, rtol=0.05)
 
 
 # ----------------------------------------------------------------------------- closed loop
