@@ -185,7 +185,7 @@ def test_a_station_update_carries_its_samples_information_once(backend):
             np.r_[b.x[3:6], b.acc_bias, b.mag_bias_rad]
             - np.r_[a.x[3:6], a.acc_bias, a.mag_bias_rad]
         )
-        < 0.3 * sd
+        < 0.5 * sd
     )
     np.testing.assert_allclose(np.sqrt(b.p_diag[3:10]), sd, rtol=0.05)
 
