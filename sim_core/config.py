@@ -248,6 +248,11 @@ class EstimatorConfig(_Strict):
         description="noise_model: P0, Q and R from the scenario's noise section (sensors, "
         "process noise, biases); manual: the thesis's hand tuning below (p0, q_*, r_angle)",
     )
+    hole_direction: Literal["attitude", "bit_motion"] = Field(
+        "attitude",
+        description="hole direction at the bit for guidance and steering: the bit direction "
+        "of the filter's attitude, or the estimated bit's recent motion (before)",
+    )
     estimate_bias: bool = Field(True, description="augment with accelerometer-bias states")
     estimate_mag_bias: bool = Field(
         True, description="augment with the roll (magnetometer) bias state (noise_model)"
@@ -269,6 +274,17 @@ class EstimatorConfig(_Strict):
     r_angle: float = Field(1e-4, gt=0.0, description="manual: measurement covariance, angles")
     q_bias: float = Field(1e-12, ge=0.0, description="manual: bias process covariance per step")
     p0_bias: float = Field(0.01, gt=0.0, description="manual: initial bias covariance")
+
+
+class HitConfig(_Strict):
+    """Radii for the probability that the bit passes within r of each target (SPEC §9–10)."""
+
+    scoring_radius_m: float = Field(
+        0.75 * INCH_M,
+        gt=0.0,
+        description="the bit's radius (1.5 in bit): within it the target lies inside the hole",
+    )
+    user_radius_m: float = Field(0.01, gt=0.0, description="a second radius the user sets")
 
 
 class PathConfig(_Strict):
@@ -324,6 +340,7 @@ class Scenario(_Strict):
     controller: ControllerConfig = ControllerConfig()
     estimator: EstimatorConfig = EstimatorConfig()
     path: PathConfig = PathConfig()
+    hit: HitConfig = HitConfig()
     events: list[Event] = Field(default_factory=list)
     envelope: EnvelopeConfig = EnvelopeConfig()
 

@@ -220,3 +220,52 @@ def reliability_table(
             }
         )
     return rows
+
+
+# ----------------------------------------------------------------------------- per target
+@dataclass(frozen=True)
+class TargetHit:
+    """Hit probability of one target for the rig floor, the Frame and the summary."""
+
+    index: int
+    probability: float  # within the scoring radius
+    probability_user: float  # within the user's radius
+    miss_m: float  # forecast miss |c − T|, m
+    sigma_m: float  # √trace of the crossing covariance, m
+    arc_length_m: float  # bit to the crossing (0: recorded at the target's depth)
+    at_depth: bool  # True once the estimated bit passed the target's depth (final value)
+
+    def as_dict(self) -> dict:
+        return {
+            "index": self.index,
+            "probability": self.probability,
+            "probability_user": self.probability_user,
+            "miss_m": self.miss_m,
+            "sigma_m": self.sigma_m,
+            "arc_length_m": self.arc_length_m,
+            "at_depth": self.at_depth,
+        }
+
+
+def target_hit(
+    k: int,
+    p_i: np.ndarray,
+    t_i: np.ndarray,
+    cov_pt_i: np.ndarray,
+    target_i: np.ndarray,
+    bha_dls_rad_m: float,
+    noise: ProcessNoise,
+    radii_m: tuple[float, float],
+    at_depth: bool = False,
+) -> TargetHit:
+    """`forecast_crossing` of target k and its probabilities for (scoring, user) radii."""
+    c = forecast_crossing(k, p_i, t_i, cov_pt_i, target_i, bha_dls_rad_m, noise)
+    return TargetHit(
+        index=k,
+        probability=c.probability(radii_m[0]),
+        probability_user=c.probability(radii_m[1]),
+        miss_m=c.miss_m,
+        sigma_m=c.sigma_m,
+        arc_length_m=c.arc_length_m,
+        at_depth=at_depth,
+    )

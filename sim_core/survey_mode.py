@@ -201,20 +201,22 @@ class StationError:
 
     def inc_az_cov(self) -> np.ndarray:
         """Covariance (2×2, rad²) of (inclination, azimuth) (azimuth is wide near vertical)."""
-        k = _inc_az_jacobian(self.theta_rad, self.psi_rad)
+        k = inc_az_jacobian(self.theta_rad, self.psi_rad)
         return k @ self.cov @ k.T
 
 
-def _inc_az(theta: float, psi: float) -> np.ndarray:
+def inc_az(theta: float, psi: float) -> np.ndarray:
+    """(inclination, azimuth) of the BHA axis at pitch θ, yaw ψ in {Ic} (rad)."""
     return np.array(inclination_azimuth(body_axis_i(theta, psi)))
 
 
-def _inc_az_jacobian(theta: float, psi: float) -> np.ndarray:
+def inc_az_jacobian(theta: float, psi: float) -> np.ndarray:
+    """∂(inclination, azimuth)/∂(θ, ψ) of the BHA axis (2×2, forward differences)."""
     h = 1e-7
-    base = _inc_az(theta, psi)
+    base = inc_az(theta, psi)
     k = np.empty((2, 2))
     for j, (dt, dp) in enumerate(((h, 0.0), (0.0, h))):
-        d = _inc_az(theta + dt, psi + dp) - base
+        d = inc_az(theta + dt, psi + dp) - base
         d[1] = math.remainder(d[1], 2.0 * math.pi)
         k[:, j] = d / h
     return k
