@@ -5,24 +5,34 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_core.config import EstimatorConfig, Scenario
-from sim_core.estimation import DepthTracker, EKFEstimator
-from sim_core.model import ModelParams, derivative
+from sim_core.config import EstimatorConfig, NoiseConfig, Scenario
+from sim_core.estimation import (
+    _FUNCTIONS,
+    N_STATES,
+    DepthTracker,
+    EKFEstimator,
+    _functions,
+    noise_model,
+    param_vector,
+)
+from sim_core.model import ModelParams, ParamStore, derivative
 from sim_core.sensors import Measurement, gravity_tilt_angles
 from sim_core.twin import Twin
 from tests.conftest import run_scenario
 
 S3 = [[0, 0, 0.2], [0.07, 0, 0.5], [0.2, 0.05, 0.8]]
 PARAMS = ModelParams.from_scenario(Scenario(targets=S3))
+NOISY = NoiseConfig(
+    acc_bias=0.05, acc_noise=0.01, mag_bias=0.05, mag_noise=0.01, w_omega=1e-8, w_pos=1e-8
+)
 
 
-@pytest.mark.parametrize("bias", [False, True])
-def test_ekf_jacobians_match_finite_differences_of_the_model(bias):
-    est = EKFEstimator(EstimatorConfig(estimate_bias=bias, backend="filterpy"), PARAMS, 0.1, 10.0)
+def test_ekf_jacobians_match_finite_differences_of_the_model():
+    fn = _functions("model", 0.1)
     rng = np.random.default_rng(0)
-    nx = est.nx
-    x = np.concatenate([rng.normal(0, 0.05, 3), rng.normal(0, 0.4, 3), rng.normal(0, 0.03, nx - 6)])
+    x = np.concatenate([rng.normal(0, 0.05, 3), rng.normal(0, 0.4, 3), rng.normal(0, 0.03, 4)])
     td, rop, wob = 3.0, 1.1e-3, 36.0
+    pv = param_vector(PARAMS)
 
     def step(xv):
         x7 = np.concatenate([xv[0:6], [wob]])
@@ -31,22 +41,50 @@ def test_ekf_jacobians_match_finite_differences_of_the_model(bias):
         return out
 
     def meas(xv):
-        b = (0.0, xv[6], xv[7]) if bias else (0.0, 0.0, 0.0)
-        th, ps = gravity_tilt_angles(xv[3], xv[4], xv[5], b)
-        return np.array([xv[3], th, ps])
+        th, ps = gravity_tilt_angles(xv[3], xv[4], xv[5], (xv[6], xv[7], xv[8]))
+        return np.array([xv[3] + xv[9], th, ps])
 
-    x_next, fx, h, hx = (a.copy() for a in est._model(x, td, rop, wob))
+    x_next, fx, h, hx = (a.copy() for a in fn(x, td, rop, wob, pv))
     np.testing.assert_allclose(x_next, step(x), atol=1e-14)
     np.testing.assert_allclose(h, meas(x_next), atol=1e-12)
     eps = 1e-7
     fd_f = np.column_stack(
-        [(step(x + eps * e) - step(x - eps * e)) / (2 * eps) for e in np.eye(nx)]
+        [(step(x + eps * e) - step(x - eps * e)) / (2 * eps) for e in np.eye(N_STATES)]
     )
     fd_h = np.column_stack(
-        [(meas(x_next + eps * e) - meas(x_next - eps * e)) / (2 * eps) for e in np.eye(nx)]
+        [(meas(x_next + eps * e) - meas(x_next - eps * e)) / (2 * eps) for e in np.eye(N_STATES)]
     )
     np.testing.assert_allclose(fx, fd_f, atol=1e-7)
     np.testing.assert_allclose(hx, fd_h, atol=1e-7)
+
+
+def test_a_bent_angle_change_reaches_the_filter_without_a_rebuild():
+    store = ParamStore(PARAMS)
+    est = EKFEstimator(EstimatorConfig(), store, 0.1, 10.0, NOISY)
+    other = ModelParams.from_scenario(Scenario(targets=S3), bent_angle_deg=8.0)
+    fresh = EKFEstimator(EstimatorConfig(), other, 0.1, 10.0, NOISY)
+    built = dict(_FUNCTIONS)
+    store.set(other)
+    m = Measurement(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 30.0, 0.2, 0.01, 0.0)
+    for k in range(50):  # sliding at a fixed tool face: the build comes from the bent angle
+        m.t_s, m.hm_pos_m = 0.1 * k, 0.03 + 1e-4 * k
+        a, b = est.step(m), fresh.step(m)
+    np.testing.assert_allclose(a.x, b.x, atol=1e-15)
+    assert dict(_FUNCTIONS) == built  # nothing was rebuilt
+
+
+def test_noise_model_follows_the_scenario():
+    nm = noise_model(EstimatorConfig(), NOISY, 0.1)
+    assert nm.p0[6:9] == pytest.approx([0.05**2] * 3)  # accelerometer bias prior
+    assert nm.p0[9] == pytest.approx(0.05**2)  # roll bias prior
+    assert nm.q_drilling[0:6] == pytest.approx([1e-9 + 1e-13] * 6)  # w·dt (+ floor)
+    assert nm.q_idle[0:6] == pytest.approx([1e-13] * 6)
+    assert nm.q_drilling[6:] == pytest.approx([0.0] * 4)  # constant biases
+    assert nm.r == pytest.approx([0.01**2 + 1e-8, 1e-8, 0.01**2])
+    clean = noise_model(EstimatorConfig(), NoiseConfig(), 0.1)
+    assert clean.p0[6:] == pytest.approx([0.0] * 4)  # no bias in the scenario: states stay 0
+    manual = noise_model(EstimatorConfig(tuning="manual"), NOISY, 0.1)
+    assert manual.p0[0:6] == pytest.approx([0.003] * 6) and manual.p0[6] == 0.0
 
 
 def test_depth_tracker_reads_md_from_encoder_and_load_cell():
@@ -59,8 +97,11 @@ def test_depth_tracker_reads_md_from_encoder_and_load_cell():
     assert d.md == pytest.approx(0.02)
     inc, _, bit_md, on_bottom = d.update(m(0.0501, 30.0), 0.1)
     assert inc == pytest.approx(1e-4) and on_bottom and bit_md == pytest.approx(0.0201)
+    # in contact below the on-bottom WOB (the WOB builds after a survey): still counted
+    inc, _, _, on_bottom = d.update(m(0.0254, 5.0), 0.1)
+    assert inc == pytest.approx(3e-4) and not on_bottom  # 0.0254 − 5/1000 − 0.0201
     inc, _, _, on_bottom = d.update(m(0.0, 0.0), 0.1)  # picked up: the hole stays as deep
-    assert inc == 0.0 and not on_bottom and d.md == pytest.approx(0.0201)
+    assert inc == 0.0 and not on_bottom and d.md == pytest.approx(0.0204)
 
 
 def test_noise_free_estimate_follows_the_truth():
