@@ -15,7 +15,7 @@ def test_nees_is_the_mahalanobis_square():
 
 def test_band_for_twenty_runs_of_three_dof():
     lo, hi = nees_band(3, 20)
-    assert lo == pytest.approx(2.0207, abs=1e-3)  # χ²_0.025(60)/20
+    assert lo == pytest.approx(2.0241, abs=1e-3)  # χ²_0.025(60)/20
     assert hi == pytest.approx(4.1649, abs=1e-3)  # χ²_0.975(60)/20
 
 
