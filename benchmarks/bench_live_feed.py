@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     port, vport = free_port(), free_port()
-    cmd = [sys.executable, "-m", "sim_core.cli", "serve", "--port", str(port)]
+    cmd = [sys.executable, "-m", "server.cli", "serve", "--port", str(port)]
     cmd += ["--viser-port", str(vport), "--speed", str(args.speed), "--loop"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     url = f"http://127.0.0.1:{port}"

@@ -14,7 +14,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import copy
-import importlib
 import json
 import logging
 import socket
@@ -32,6 +31,7 @@ from fastapi.responses import JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 
 from server import resources
+from server.outputs.end_of_well import end_of_well_html
 from server.schema import (
     ActionReply,
     BentAngleBody,
@@ -48,6 +48,9 @@ from server.schema import (
 )
 from server.session import ActionResult, Session, invalid
 from sim_core.config import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from sim_core.control import available_controllers
+from sim_core.deliverables import result_from_frames, survey_csv_text
+from sim_core.planning import PATH_BUILDERS
 
 log = logging.getLogger("drilltwin.server")
 FEED_KEEPALIVE_S = 10.0
@@ -120,7 +123,7 @@ def create_app(settings: Settings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         viser_server = None
         if settings.viser_port is not None:
-            import viser
+            import viser  # the 3-D stack: only when the scene is wanted
 
             from server.scene import Scene
 
@@ -200,14 +203,12 @@ def create_app(settings: Settings) -> FastAPI:
 
     @app.get("/api/scenario", tags=["read"], summary="The scenario of this run and the options")
     def scenario() -> dict:
-        from sim_core.planning import PATH_BUILDERS
-
         sc = session.sc
         return {
             "scenario": sc.model_dump(mode="json"),
             "available": {
                 "bent_angles_deg": list(sc.bha.bent_angles_available_deg),
-                "controllers": controllers_available(),
+                "controllers": available_controllers(),
                 "path_methods": sorted(PATH_BUILDERS),
                 "scenarios": sorted(resources.bundled_scenarios()),
             },
@@ -318,7 +319,7 @@ def create_app(settings: Settings) -> FastAPI:
     @app.post("/api/actions/controller", tags=["actions"], responses=replies)
     async def controller(body: ControllerBody) -> JSONResponse:
         """Directional controller by name; starts a new run."""
-        have = await asyncio.to_thread(controllers_available)
+        have = await asyncio.to_thread(available_controllers)
         if body.kind not in have:
             return _reply(
                 session,
@@ -331,8 +332,6 @@ def create_app(settings: Settings) -> FastAPI:
     @app.post("/api/actions/path-method", tags=["actions"], responses=replies)
     async def path_method(body: PathMethodBody) -> JSONResponse:
         """Reference path method by name; starts a new run."""
-        from sim_core.planning import PATH_BUILDERS
-
         if body.method not in PATH_BUILDERS:
             have = ", ".join(sorted(PATH_BUILDERS))
             return _reply(
@@ -385,34 +384,16 @@ def create_app(settings: Settings) -> FastAPI:
     return app
 
 
-def controllers_available() -> list[str]:
-    """Directional controllers that can be used now (their modules import)."""
-    from sim_core import control
-
-    fn = getattr(control, "available_controllers", None)
-    return fn() if fn is not None else sorted(control.DIRECTIONAL_CONTROLLERS)
-
-
 def _add_deliverables(app: FastAPI, session: Session) -> None:
-    """Download endpoints for the deliverables, when the core provides them."""
-    try:
-        importlib.import_module("sim_core.deliverables")
-    except ModuleNotFoundError as exc:
-        if exc.name != "sim_core.deliverables":
-            log.warning("deliverable downloads off: %s", exc)
-        return
-    except ImportError as exc:  # a broken core module must not stop the live service
-        log.warning("deliverable downloads off: %s", exc)
-        return
+    """Download endpoints for the deliverables: the definitive survey and the end-of-well report."""
     report_lock = threading.Lock()  # matplotlib figures: one report at a time
 
     async def snapshot():
         """The run so far as a RunResult, taken on the session thread (consistent)."""
 
         def take(twin):
-            d = importlib.import_module("sim_core.deliverables")
             _, frames, _ = session.frames_since(-1.0, 10**9)
-            result = d.result_from_frames(twin, frames, session.run_wall_s)
+            result = result_from_frames(twin, frames, session.run_wall_s)
             result.survey = copy.deepcopy(result.survey)
             return result
 
@@ -429,11 +410,10 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         responses={200: {"content": {"text/csv": {}}}},
     )
     async def survey_csv() -> Response:
-        d = importlib.import_module("sim_core.deliverables")
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        text = await asyncio.to_thread(d.survey_csv_text, res.data)
+        text = await asyncio.to_thread(survey_csv_text, res.data)
         return Response(
             text,
             media_type="text/csv",
@@ -448,7 +428,6 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         responses={200: {"content": {"text/html": {}}}},
     )
     async def report_html() -> Response:
-        d = importlib.import_module("sim_core.deliverables")
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
@@ -457,7 +436,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
 
         def render() -> str:
             with report_lock:
-                return d.end_of_well_html(res.data)
+                return end_of_well_html(res.data)
 
         html = await asyncio.to_thread(render)
         return Response(

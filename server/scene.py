@@ -24,7 +24,11 @@ import viser.transforms as vtf
 from viser import uplot
 
 from server.resources import bundled_scenarios
+from server.session import invalid
+from sim_core.config import ScenarioError, load_scenario
+from sim_core.control import available_controllers as controllers_available
 from sim_core.frames import rot_i_body, rot_y
+from sim_core.planning import PATH_BUILDERS
 from sim_core.supervisor import Mode
 from sim_core.twin import Twin
 from sim_core.units import INCH_M, m_s_to_cm_min
@@ -441,9 +445,6 @@ class Scene:
         self._wire_callbacks()
 
     def _refresh_controls(self, twin: Twin) -> None:
-        from server.app import controllers_available
-        from sim_core.planning import PATH_BUILDERS
-
         sc = twin.sc
         angles = [f"{a:g}" for a in sc.bha.bent_angles_available_deg]
         self.d_bent.options = angles
@@ -520,17 +521,12 @@ class Scene:
             try:
                 targets = json.loads(self.t_targets.value)
             except json.JSONDecodeError as exc:
-                from server.session import invalid
-
                 report(event, "Targets", invalid(f"targets: not valid JSON ({exc.msg})"))
                 return
             report(event, "Targets", s.rebuild({"targets": targets}, what="targets"))
 
         @self.b_scen.on_click
         def _(event) -> None:
-            from server.session import invalid
-            from sim_core.config import ScenarioError, load_scenario
-
             path = bundled_scenarios().get(self.d_scen.value)
             if path is None:
                 report(event, "Scenario", invalid("scenario: not found"))

@@ -18,7 +18,6 @@ import io
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -237,24 +236,11 @@ def survey_csv_string(
     return f.getvalue()
 
 
-def write_survey_csv(
-    path: str | Path,
-    stations: Sequence[SurveyStation],
-    header: Mapping[str, object],
-    projected: SurveyStation | None = None,
-    start_i: Sequence[float] = (0.0, 0.0, 0.0),
-) -> Path:
-    """Write `survey_csv_string(...)` to `path`."""
-    path = Path(path)
-    path.write_text(survey_csv_string(stations, header, projected, start_i))
-    return path
-
-
-def read_survey_csv(path: str | Path) -> tuple[dict[str, str], list[dict]]:
-    """Read a file written by `write_survey_csv` → (header dict, rows with floats)."""
+def parse_survey_csv(text: str) -> tuple[dict[str, str], list[dict]]:
+    """Parse the text `survey_csv_string` makes → (header dict, rows with floats but `kind`)."""
     header: dict[str, str] = {}
     lines = []
-    for line in Path(path).read_text().splitlines():
+    for line in text.splitlines():
         if line.startswith("#"):
             k, _, v = line[1:].partition(":")
             header[k.strip()] = v.strip()

@@ -31,3 +31,14 @@ def run_scenario(name: str, seed: int | None = None):
 
     sc = _load(name)
     return Twin(sc, seed=seed).run()
+
+
+@cache
+def surveyed_run():
+    """s1-simple with surveys every DEFAULT_SURVEY_INTERVAL_M, run once per test session."""
+    from sim_core.config import DEFAULT_SURVEY_INTERVAL_M
+    from sim_core.twin import Twin
+
+    sc = _load("s1-simple")
+    op = sc.operation.model_copy(update={"survey_interval_m": DEFAULT_SURVEY_INTERVAL_M})
+    return Twin(sc.model_copy(update={"operation": op})).run()

@@ -21,6 +21,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from sim_core.averaged_model import rk4_step
 from sim_core.control.mpc_common import (
     NU,
     NzBuffer,
@@ -31,7 +32,6 @@ from sim_core.control.mpc_common import (
     move_for_step,
     n_par,
     residuals,
-    rk4_step,
     split_par,
     step_lengths,
 )
@@ -164,16 +164,3 @@ class LinearMPC(PredictiveController):
 
     def _on_failure(self) -> None:
         self.U = None
-
-
-def _factory(sc, params, simple):
-    return LinearMPC(sc, params, simple)
-
-
-def _register() -> None:
-    from sim_core.control import register_controller
-
-    register_controller("mpc", _factory)
-
-
-_register()

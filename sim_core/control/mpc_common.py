@@ -2,7 +2,8 @@
 
 Design (thesis §6.5.3, §7.3.2–7.3.3; SPEC §7; beyond the thesis as noted):
 
-Prediction model — the one model (`model.derivative`) averaged over a rotate/slide cycle.
+Prediction model — the one model (`model.derivative`) averaged over a rotate/slide cycle
+(`averaged_model`).
 A bent motor builds at its DLS towards the tool face only while it slides; rotating averages the
 bend out (SPEC §2). Over a cycle in which a share f of the drilled depth is slid, the mean body
 pitch rate is f·DLS·ROP and the mean bit direction is the BHA axis turned by f·α towards the tool
@@ -49,12 +50,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from sim_core.averaged_model import rk4_step
 from sim_core.config import MPCConfig, Scenario
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.control.directional_pid import DirectionalPID
 from sim_core.control.simple import SimpleOperations
 from sim_core.frames import bit_direction_ic, inertial_to_control, unwrap_near
-from sim_core.model import N_STATES, ModelParams, derivative
+from sim_core.model import N_STATES, ModelParams
 from sim_core.plant import Command
 from sim_core.units import RPM_TO_RAD_S
 
@@ -62,33 +64,6 @@ NU = 3  # [ω_td (RPM), ω_hm (RPM), slide fraction]
 
 
 # ----------------------------------------------------------------------------- prediction model
-def averaged_derivative(x, u, params: ModelParams, rop_m_s):
-    """ẋ of the rotate/slide-averaged model: `model.derivative` with f·DLS, f·α, f·k_b.
-
-    x: the 7 states; u: [ω_td, ω_hm, f]. Works for the back ends `model.derivative` takes.
-    """
-    f = u[2]
-    pf = dataclasses.replace(
-        params,
-        dls_rad_m=f * params.dls_rad_m,
-        alpha_rad=f * params.alpha_rad,
-        wob_build_k=f * params.wob_build_k,
-    )
-    return derivative(x, [u[0], u[1]], pf, rop_m_s)
-
-
-def rk4_step(x, u, params: ModelParams, rop_m_s, ts: float, substeps: int):
-    """x after Ts of the averaged model, RK4 with `substeps` steps (CasADi or numpy)."""
-    h = ts / substeps
-    for _ in range(substeps):
-        k1 = averaged_derivative(x, u, params, rop_m_s)
-        k2 = averaged_derivative(x + 0.5 * h * k1, u, params, rop_m_s)
-        k3 = averaged_derivative(x + 0.5 * h * k2, u, params, rop_m_s)
-        k4 = averaged_derivative(x + h * k3, u, params, rop_m_s)
-        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
-
-
 def discrete_model(params: ModelParams, substeps: int) -> ca.Function:
     """CasADi Function F(x, u, rop, h) → (x⁺, ∂x⁺/∂x, ∂x⁺/∂u): a step of length h (s) and its
     linearisation."""

@@ -29,6 +29,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from sim_core.averaged_model import rk4_step
 from sim_core.control.mpc_common import (
     NU,
     QRQP_OPTS,
@@ -39,7 +40,6 @@ from sim_core.control.mpc_common import (
     move_for_step,
     n_par,
     residuals,
-    rk4_step,
     split_par,
     step_lengths,
 )
@@ -275,16 +275,3 @@ class NMPC(PredictiveController):
 
 def _violation(gv: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
     return float(np.sum(np.maximum(lbg - gv, 0.0)) + np.sum(np.maximum(gv - ubg, 0.0)))
-
-
-def _factory(sc, params, simple):
-    return NMPC(sc, params, simple)
-
-
-def _register() -> None:
-    from sim_core.control import register_controller
-
-    register_controller("nmpc", _factory)
-
-
-_register()

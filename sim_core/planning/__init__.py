@@ -4,7 +4,8 @@ Builders (SPEC §6, thesis §6.4): `spline_path` (cubic spline), `circle_path_fr
 (vertical/straight lead-in then the circumcircle of the three targets). `build_path(method, …)`
 dispatches through the registry `PATH_BUILDERS`; another module adds a method with
 `register_path_builder("nmpc", fn)` where fn(kickoff_i, targets_i, samples=501, **kw) returns a
-`ReferencePath`.
+`ReferencePath`. `nmpc_path` (one optimal-control solve over the directional section) is there
+as "nmpc".
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from sim_core.planning.circle import (
     circle_through,
     dls_for_bent_angle,
 )
+from sim_core.planning.nmpc_path import nmpc_path
 from sim_core.planning.path import ReferencePath
 from sim_core.planning.spline import spline_path
 from sim_core.planning.tracker import ReferenceTracker, TrackPoint
@@ -33,6 +35,7 @@ PathBuilder = Callable[..., ReferencePath]
 PATH_BUILDERS: dict[str, PathBuilder] = {
     "spline": spline_path,
     "circle": circle_path_from_kickoff,
+    "nmpc": nmpc_path,
 }
 
 
@@ -79,17 +82,3 @@ __all__ = [
     "spline_path",
     "tool_face_reference",
 ]
-
-
-def _register_optional() -> None:
-    # the NMPC planner lives in its own module (it needs the control package's model reduction)
-    try:
-        from sim_core.planning.nmpc_path import nmpc_path
-    except ModuleNotFoundError as exc:  # pragma: no cover
-        if exc.name != "sim_core.planning.nmpc_path":
-            raise
-        return
-    PATH_BUILDERS.setdefault("nmpc", nmpc_path)
-
-
-_register_optional()

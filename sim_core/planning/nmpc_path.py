@@ -2,7 +2,7 @@
 §6.4.3, §7.2.1; SPEC §6, §12).
 
 Model — the one model (`model.derivative`) reduced for planning, as the controllers use it
-(`control.mpc_common.averaged_derivative`): averaged over rotate/slide cycles, with the slide
+(`averaged_model.averaged_derivative`): averaged over rotate/slide cycles, with the slide
 fraction f ∈ [0, slide_max] and the tool face φ as the inputs (the top drive sets φ much faster
 than the hole turns, so φ is an input, not a state), WOB at its nominal value (no extra build).
 The independent variable is the depth x_c of {Ic} (TVD) instead of time — the targets then sit on
@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from sim_core.averaged_model import averaged_derivative
 from sim_core.config import Scenario
 from sim_core.frames import control_to_inertial, inertial_to_control
 from sim_core.model import ModelParams
@@ -71,9 +72,6 @@ def _grid(z0: float, target_z: list[float], step_m: float) -> tuple[np.ndarray, 
 
 def _rhs(params: ModelParams):
     """(s = [y_c, z_c, θ, ψ, md], u = [φ, f], x_c) → ds/dx_c, from the one model."""
-    # imported here: the control package imports the planning package
-    from sim_core.control.mpc_common import averaged_derivative
-
     s = ca.SX.sym("s", 5)
     u = ca.SX.sym("u", 2)
     xc = ca.SX.sym("xc")

@@ -285,12 +285,6 @@ def test_session_still_stepping_after_everything(client):
 
 
 def test_deliverable_downloads(client):
-    import importlib.util
-
-    if importlib.util.find_spec("sim_core.deliverables") is None:
-        import pytest
-
-        pytest.skip("sim_core.deliverables is not there")
     r = client.get("/api/deliverables/survey.csv")
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
     assert r.text.startswith("#") and "attachment" in r.headers["content-disposition"]

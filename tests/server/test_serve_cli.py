@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import socket
 
-from sim_core.cli import main
+from server.cli import main
 
 
 def test_missing_scenario_file(capsys):

@@ -1,25 +1,18 @@
-"""Deliverables (SPEC §13): the definitive survey CSV and the end-of-well HTML report."""
+"""The definitive survey of a run (SPEC §13) as CSV text: from survey stations, from the
+estimator's history (surveys off) and from a live twin."""
 
 from __future__ import annotations
 
 import math
-from functools import cache
 
 import numpy as np
 import pytest
 
 from sim_core.config import DEFAULT_SURVEY_INTERVAL_M, load_scenario
-from sim_core.deliverables import (
-    end_of_well_html,
-    result_from_frames,
-    survey_csv_text,
-    write_report,
-    write_survey,
-)
-from sim_core.report import write_outputs
-from sim_core.survey import read_survey_csv
+from sim_core.deliverables import result_from_frames, survey_csv_text
+from sim_core.survey import parse_survey_csv
 from sim_core.twin import Twin
-from tests.conftest import SCENARIOS
+from tests.conftest import SCENARIOS, surveyed_run
 
 HEADER_KEYS = (
     "well_centre_reference",
@@ -40,20 +33,9 @@ def _scenario(name: str, interval):
     return sc.model_copy(update={"operation": op})
 
 
-@cache
-def surveyed_run():
-    return Twin(_scenario("s1-simple", DEFAULT_SURVEY_INTERVAL_M)).run()
-
-
-def _parse(text: str, tmp_path):
-    p = tmp_path / "s.csv"
-    p.write_text(text)
-    return read_survey_csv(p)
-
-
-def test_survey_csv_from_a_surveyed_run(tmp_path):
+def test_survey_csv_from_a_surveyed_run():
     r = surveyed_run()
-    header, rows = _parse(survey_csv_text(r), tmp_path)
+    header, rows = parse_survey_csv(survey_csv_text(r))
     for k in HEADER_KEYS:
         assert k in header
     assert header["dip_deg"] == str(r.scenario.noise.magnetic_dip_deg)
@@ -95,57 +77,16 @@ def _t(row):
     return np.array([math.sin(i) * math.cos(a), math.sin(i) * math.sin(a), math.cos(i)])
 
 
-def test_survey_csv_from_a_live_twin_and_without_surveys(tmp_path):
+def test_survey_csv_from_a_live_twin_and_without_surveys():
     twin = Twin(_scenario("s1-simple", None))
     for _ in range(300):
         twin.step()
-    header, rows = _parse(survey_csv_text(twin), tmp_path)
+    header, rows = parse_survey_csv(survey_csv_text(twin))
     assert "no history" in header["source"]
     assert [x["kind"] for x in rows] == ["survey", "projected"]
     # a run with surveys off: the estimator's hole direction every 2.5 cm of MD
     r = result_from_frames(twin, [twin.step() for _ in range(1500)])
-    header, rows = _parse(survey_csv_text(r), tmp_path)
+    header, rows = parse_survey_csv(survey_csv_text(r))
     assert "estimator" in header["source"]
     gaps = np.diff([x["md_m"] for x in rows[:-1]])
     assert len(gaps) >= 2 and np.all(np.abs(gaps[1:] - DEFAULT_SURVEY_INTERVAL_M) < 2e-3)
-    path = write_survey(twin, tmp_path / "live.csv")
-    assert path.read_text().startswith("# well_centre_reference")
-
-
-def test_end_of_well_report_has_every_section(tmp_path):
-    r = surveyed_run()
-    page = end_of_well_html(r)
-    assert page.startswith("<!doctype html>") and page.rstrip().endswith("</html>")
-    for text in (
-        "End-of-well report",
-        "Scores",
-        "Guidance when the bit reached each target",
-        "Plots",
-        "Time in each state",
-        "Definitive survey",
-        "Events",
-        "SURVEY",
-        "projected",
-    ):
-        assert text in page, text
-    assert page.count("data:image/png;base64,") == 3  # path, drilling, survey
-    s = r.summary
-    assert f"{100 * s['score_actual']:.2f}" in page
-    for t in s["transitions"]:
-        assert t["to"] in page
-    p = write_report(r, tmp_path / "r.html")
-    assert p.read_text(encoding="utf-8") == page
-
-
-def test_write_outputs_writes_the_deliverables(tmp_path):
-    r = surveyed_run()
-    files = write_outputs(r, tmp_path, plots=False)
-    names = {f.name for f in files}
-    assert {"survey.csv", "report.html", "summary.json", "timeseries.csv"} <= names
-    page = (tmp_path / "report.html").read_text(encoding="utf-8")
-    assert page.count("data:image/png;base64,") == 3
-    g = r.summary["guidance_at_targets"]
-    assert [e["target"] for e in g] == [0, 1, 2]
-    later = g[0]["estimate"][1]
-    assert later["bha_dls_deg_m"] == pytest.approx(r.summary["bha_dls_deg_m"])
-    assert {"estimate", "truth", "survey"} <= set(g[-1])

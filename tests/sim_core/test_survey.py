@@ -24,12 +24,12 @@ from sim_core.survey import (
     dls_rad_m,
     dogleg_angles,
     minimum_curvature,
+    parse_survey_csv,
     project_station_to_bit,
     project_to_bit,
     ratio_factor,
-    read_survey_csv,
+    survey_csv_string,
     survey_table,
-    write_survey_csv,
 )
 
 
@@ -161,7 +161,7 @@ def test_projection_to_bit_straight_and_curved():
     assert dls_rad_m([last, bit])[0] == pytest.approx(k)
 
 
-def test_survey_table_and_csv_roundtrip(tmp_path):
+def test_survey_table_and_csv_roundtrip():
     r = 1.32
     s = np.linspace(0.0, 0.5, 6)
     stations = [SurveyStation(float(si), float(si / r), 0.2) for si in s]
@@ -171,13 +171,11 @@ def test_survey_table_and_csv_roundtrip(tmp_path):
     assert rows[-1]["dls_deg_30m"] == pytest.approx(30 * math.degrees(1 / r))
     assert rows[-1]["tvd_m"] == pytest.approx(r * math.sin(0.5 / r))
     projected = project_station_to_bit(stations[-1], 0.08)
-    path = write_survey_csv(
-        tmp_path / "survey.csv",
+    text = survey_csv_string(
         stations,
         {"well_centre_reference": "rig floor, well centre", "magnetic_declination_deg": 3.1},
         projected=projected,
     )
-    text = path.read_text()
     for key in (
         "well_centre_reference",
         "magnetic_declination_deg",
@@ -187,7 +185,7 @@ def test_survey_table_and_csv_roundtrip(tmp_path):
         "units",
     ):
         assert f"# {key}:" in text
-    header, back = read_survey_csv(path)
+    header, back = parse_survey_csv(text)
     assert header["well_centre_reference"] == "rig floor, well centre"
     assert header["magnetic_declination_deg"] == "3.1"
     assert [b["kind"] for b in back] == ["survey"] * 6 + ["projected"]

@@ -8,9 +8,9 @@ import statistics
 import numpy as np
 import pytest
 
+from sim_core.averaged_model import averaged_derivative, rk4_step
 from sim_core.config import load_scenario, scenario_from_dict
 from sim_core.control.mpc import LinearMPC
-from sim_core.control.mpc_common import averaged_derivative, rk4_step
 from sim_core.control.simple import SimpleOperations
 from sim_core.model import ModelParams, derivative
 from sim_core.twin import Twin

@@ -1,73 +1,9 @@
-"""Writing a run's results: summary.json, the Frame time series (CSV), the plots, the definitive
-survey (survey.csv) and the end-of-well report (report.html, `deliverables`), and the one-screen
-summary printed by `drilltwin run`."""
+"""The one-screen summary `drilltwin run` prints: outcome, scores, per-target misses, guidance at
+the targets' depths, surveys, speed and the time in each state."""
 
 from __future__ import annotations
 
-import csv
-import json
 from pathlib import Path
-
-import numpy as np
-
-from sim_core.config import Scenario
-from sim_core.twin import RunResult
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
-
-
-def dump_json(obj, path: Path) -> None:
-    """JSON with numpy scalars and arrays converted."""
-    path.write_text(json.dumps(obj, indent=2, default=_json_default))
-
-
-def write_timeseries_csv(rows: list[dict], path: Path) -> None:
-    """Every Frame field, one row per tick."""
-    if not rows:
-        path.write_text("")
-        return
-    fields = list(rows[0].keys())
-    for r in rows:
-        for k in r:
-            if k not in fields:
-                fields.append(k)
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        w.writeheader()
-        w.writerows(rows)
-
-
-def write_outputs(
-    result: RunResult, out: Path, plots: bool = True, scenario: Scenario | None = None
-) -> list[Path]:
-    """Write summary.json, timeseries.csv and (optionally) the PNG plots into `out`."""
-    out.mkdir(parents=True, exist_ok=True)
-    files = []
-    p = out / "summary.json"
-    dump_json(result.summary, p)
-    files.append(p)
-    p = out / "timeseries.csv"
-    write_timeseries_csv(result.rows, p)
-    files.append(p)
-    if scenario is not None:
-        p = out / "scenario.json"
-        p.write_text(scenario.model_dump_json(indent=2))
-        files.append(p)
-    if plots:
-        from sim_core.plots import write_plots
-
-        files.extend(write_plots(result, out))
-    from sim_core.deliverables import write_report, write_survey
-
-    files.append(write_survey(result, out / "survey.csv"))
-    files.append(write_report(result, out / "report.html", plot_dir=out if plots else None))
-    return files
 
 
 def _cm(v) -> str:

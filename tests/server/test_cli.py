@@ -14,7 +14,7 @@ from tests.conftest import SCENARIOS
 
 def drilltwin(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "sim_core.cli", *args],
+        [sys.executable, "-m", "server.cli", *args],
         capture_output=True,
         text=True,
         cwd=cwd,

@@ -1,6 +1,7 @@
-"""`drilltwin` command line: run | serve | plan | bench.
+"""`drilltwin` command line: run | serve.
 
-User mistakes (missing file, schema errors, targets outside the competition envelope) print one
+Each subcommand imports what it needs when it runs (the simulation core for `run`, the web stack
+for `serve`), so `drilltwin --help` starts at once. User mistakes (missing file, schema errors, targets outside the competition envelope) print one
 clear message naming the field and exit with code 2, never a traceback.
 """
 
@@ -29,8 +30,10 @@ def _progress_printer():
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    # the core (CasADi, SciPy) and the writers (matplotlib): only when running
+    from server.outputs.console import print_summary
+    from server.outputs.run_files import write_outputs
     from sim_core.config import ScenarioError, load_scenario
-    from sim_core.report import print_summary, write_outputs
     from sim_core.twin import Twin
 
     try:
@@ -55,10 +58,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    try:
-        from server.app import serve
-    except ModuleNotFoundError as exc:  # pragma: no cover
-        return _fail(f"the live service is not installed ({exc.name})")
+    from server.app import serve  # the web stack: only when serving
+
     return serve(args)
 
 

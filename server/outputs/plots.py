@@ -1,4 +1,4 @@
-"""PNG plots of a run (matplotlib, no display needed).
+"""PNG plots of a run (matplotlib's object API: no pyplot, no backend chosen, no display).
 
 - path.png: the well in 3-D, in plan view (north/east) and in section view (TVD against the
   vertical section along the centre-to-last-target bearing): reference, true, estimated, targets;
@@ -9,16 +9,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import BinaryIO
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from sim_core.supervisor import Mode  # noqa: E402
-from sim_core.twin import RunResult  # noqa: E402
-from sim_core.units import m_s_to_cm_min  # noqa: E402
+from sim_core.supervisor import Mode
+from sim_core.twin import RunResult
+from sim_core.units import m_s_to_cm_min
 
 MODE_ORDER = [m.value for m in Mode]
 
@@ -27,13 +25,14 @@ def _section(p: np.ndarray, az: float) -> np.ndarray:
     return p[:, 0] * math.cos(az) + p[:, 1] * math.sin(az)
 
 
-def plot_path(result: RunResult, path: Path, targets: np.ndarray) -> Path:
+def plot_path(result: RunResult, path: Path | BinaryIO, targets: np.ndarray) -> Path | BinaryIO:
+    """Draw the well path (3-D, plan, section) into `path` (a file name or a binary buffer), PNG."""
     ref = result.path.points_i
     tru = result.true_path_i
     est = result.est_path_i
     last = targets[-1]
     az = math.atan2(last[1], last[0])
-    fig = plt.figure(figsize=(15, 5.2))
+    fig = Figure(figsize=(15, 5.2))
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     for pts, lab, st in (
         (ref, "reference", "k--"),
@@ -82,18 +81,19 @@ def plot_path(result: RunResult, path: Path, targets: np.ndarray) -> Path:
     fig.tight_layout()
     fig.subplots_adjust(wspace=0.4)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
-def plot_drilling(result: RunResult, path: Path) -> Path:
+def plot_drilling(result: RunResult, path: Path | BinaryIO) -> Path | BinaryIO:
+    """Draw the drilling curves (WOB, ROP, HM, TD, state) into `path` (file or buffer), PNG."""
     rows = result.rows
     t = np.array([r["t_s"] for r in rows])
 
     def col(k):
         return np.array([r[k] for r in rows], dtype=float)
 
-    fig, axes = plt.subplots(6, 1, figsize=(12, 14), sharex=True)
+    fig = Figure(figsize=(12, 14))
+    axes = fig.subplots(6, 1, sharex=True)
     axes[0].plot(t, col("wob_n"), lw=0.8)
     axes[0].set_ylabel("WOB (N)")
     if "true_rop_m_s" in rows[0]:
@@ -120,11 +120,11 @@ def plot_drilling(result: RunResult, path: Path) -> Path:
         a.grid(True, alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
 
 
 def write_plots(result: RunResult, out: Path) -> list[Path]:
+    """Write path.png and drilling.png into the directory `out`."""
     targets = np.asarray(result.summary.get("targets") or [], dtype=float)
     if targets.size == 0:
         targets = np.zeros((0, 3))
