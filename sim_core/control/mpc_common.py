@@ -35,7 +35,7 @@ Step logic (both controllers): a solve every Ts (1 s = every 10 ticks at dt = 0.
 tool face φ_cmd (the predicted φ after one step), the slide fraction f and the HM speed; between
 solves a 10 Hz inner loop realises them — the directional PID's tool-face position loop and its
 rotate/slide duty cycle (`DirectionalPID` with φ_r := φ_cmd, DLS_req := f·DLS), and the HM held
-at the solved speed. A failed solve, an injected failure or a solve over `time_budget_s` hands
+at the solved speed. A failed solve, an injected failure or a solve over `time_budget_s` (when set) hands
 that Ts to the directional PID with its own references; each such step counts one fallback.
 """
 
@@ -390,7 +390,7 @@ class PredictiveController:
         status = res.status
         if ctx.t_s < self.fail_until:
             res = SolveResult(False, res.u0, "injected_failure")
-        elif res.ok and dt > self.cfg.time_budget_s:
+        elif res.ok and self.cfg.time_budget_s is not None and dt > self.cfg.time_budget_s:
             res = SolveResult(False, res.u0, "over_time_budget")
         elif res.ok and not np.all(np.isfinite(res.u0)):
             res = SolveResult(False, res.u0, "non_finite")
