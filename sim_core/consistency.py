@@ -74,6 +74,7 @@ def self_grade(
         "bit_position_error_m": float(np.linalg.norm(e)),
         "bit_position_sigma_m": float(math.sqrt(max(np.trace(pos_cov_i), 0.0))),
         "nees_band_95_one_run": list(nees_band(3, 1)),
+        "radii_m": [float(radii_m[0]), float(radii_m[1])],
         "hits": graded_hits(hits, true_misses_m, radii_m),
     }
 
