@@ -18,6 +18,8 @@ import math
 import numpy as np
 from scipy.stats import chi2
 
+from sim_core.survey_mode import inc_az, inc_az_jacobian
+
 
 def nees(error: np.ndarray, cov: np.ndarray) -> float:
     """eᵀ·P⁻¹·e (dimensionless)."""
@@ -99,8 +101,6 @@ def run_grades(frames: list, min_distance_m: float = 0.10) -> dict:
       than `min_distance_m` away (truth's distance);
     - `hits`: the at-depth hit probabilities (`TargetPassed.hit`) of each target.
     """
-    from sim_core.survey_mode import inc_az, inc_az_jacobian
-
     last = frames[-1]
     roll, d_dls, d_tf = [], [], []
     hits = []

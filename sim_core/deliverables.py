@@ -11,7 +11,8 @@ API:
 
 Definitive survey (CSV, `survey.survey_csv_string`): '#' header lines (well-centre reference,
 magnetic declination, dip, total field, error model, units, the survey settings), then one row a
-station: MD, inclination, azimuth, TVD, north, east, DLS (°/m and °/30 m), kind. The first row
+station: MD, inclination, azimuth, TVD, north, east, DLS (°/m and °/30 m), the error model's
+1σ of the station (inclination, azimuth) and of its position (north, east, TVD), kind. The first row
 is the tie-in (MD 0, vertical, at the well centre); the last is the station projected to the bit
 (kind "projected"): minimum curvature from the last station to the estimated hole direction at
 the bit. Positions by minimum curvature. The stations are the qualified survey stations when
@@ -30,7 +31,7 @@ import numpy as np
 from sim_core.config import DEFAULT_SURVEY_INTERVAL_M, Scenario
 from sim_core.frames import inclination_azimuth, tangent_from_inclination_azimuth
 from sim_core.survey import SurveyStation, survey_csv_string
-from sim_core.survey_mode import SurveyLog
+from sim_core.survey_mode import SurveyLog, error_model_description
 from sim_core.twin import RunResult, Twin
 
 DRILLING_MODES = ("VERTICAL_DRILLING", "DIRECTIONAL_DRILLING")
@@ -100,8 +101,7 @@ def _header(sc: Scenario | None, source: str, log: SurveyLog | None) -> dict:
         "well_centre_reference": "north 0, east 0, TVD 0 where the bit first tagged the rock "
         "(the well centre); MD and TVD from the rock surface (no rig-floor elevation given)",
         "azimuth_reference": "north of the twin's frame {I} (x axis)",
-        "error_model": "none (simulated IMU; accelerometer bias corrected with the EKF's bias "
-        "estimate; no ISCWSA error model)",
+        "error_model": "none (no survey stations: the estimator's hole direction)",
         "method": "minimum curvature",
         "tie_in": "MD 0 m, inclination 0, azimuth 0 at the well centre",
         "projection_to_bit": "minimum curvature from the last station to the estimated hole "
@@ -118,6 +118,8 @@ def _header(sc: Scenario | None, source: str, log: SurveyLog | None) -> dict:
         h["survey_interval_m"] = sc.operation.survey_interval_m
     if log is not None and log.records:
         h["sensor_offset_m"] = log.records[-1].sensor_offset_m
+        if sc is not None:
+            h["error_model"] = error_model_description(sc.noise, log.records[-1].n_samples)
     return h
 
 
@@ -125,7 +127,10 @@ def survey_csv_text(run: RunResult | Twin) -> str:
     """The definitive survey of a run (or of a live twin so far) as CSV text."""
     stations, projected, source = survey_stations(run)
     sc, log, *_ = _parts(run)
-    return survey_csv_string(stations, _header(sc, source, log), projected=projected)
+    cov = log.position_covariances() if log is not None and len(log) else None
+    return survey_csv_string(
+        stations, _header(sc, source, log), projected=projected, position_cov_i=cov
+    )
 
 
 # ----------------------------------------------------------------------------- from live frames

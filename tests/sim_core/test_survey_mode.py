@@ -243,3 +243,56 @@ def test_s3_noisy_with_surveys_meets_the_accuracy_bar():
     print(f"S3 noisy + surveys: median {med:.4f} m, min {min(scores):.4f}, max {max(scores):.4f}")
     assert min(stations) >= 28
     assert med <= THESIS_PID_SPLINE_M
+
+
+# ----------------------------------------------------------------------------- error model
+def test_station_error_matches_monte_carlo_of_the_imu_model():
+    from sim_core.survey_mode import station_error
+
+    rng = np.random.default_rng(5)
+    phi, theta, psi = 0.7, 0.25, -0.1
+    bias = np.array([0.05, 0.05, 0.05])
+    bias_cov = np.diag([3e-5, 2e-7, 2e-7])
+    n, v_acc = 20, 0.01
+    err = station_error(phi, theta, psi, bias, n, v_acc, bias_cov, 0.0)
+    got = []
+    for _ in range(3000):
+        reads = [
+            gravity_tilt_angles(phi, theta, psi, bias + rng.normal(0, v_acc, 3)) for _ in range(n)
+        ]
+        th_m, ps_m = np.mean(reads, axis=0)
+        b_hat = rng.multivariate_normal(bias, bias_cov)
+        got.append(correct_tilt_for_bias(phi, th_m, ps_m, b_hat))
+    mc = np.cov(np.array(got).T)
+    np.testing.assert_allclose(np.sqrt(np.diag(mc)), np.sqrt(np.diag(err.cov)), rtol=0.1)
+
+
+def test_survey_position_covariance_matches_monte_carlo():
+    from sim_core.frames import body_axis_i, inclination_azimuth
+    from sim_core.survey import minimum_curvature
+    from sim_core.survey_mode import StationError
+
+    rng = np.random.default_rng(6)
+    log = SurveyLog()
+    tilts = [(0.02 * k, 0.01 * k) for k in range(1, 9)]
+    rnd = np.diag([1e-6, 4e-6])
+    weights = np.array([[1e-3, 0.0, 5e-4], [0.0, 2e-3, 0.0]])
+    for k, (th, ps) in enumerate(tilts, start=1):
+        inc, az = inclination_azimuth(body_axis_i(th, ps))
+        rec = _record(SurveyStation(0.05 * k, inc, az))
+        rec.error = StationError(th, ps, rnd, weights)
+        log.add(rec)
+    cov = log.position_covariances()
+    samples = []
+    for _ in range(4000):
+        xi = rng.normal(size=3)  # the systematic error: one for the whole well
+        st = [log.tie_in]
+        for k, (th, ps) in enumerate(tilts, start=1):
+            d = rng.multivariate_normal(np.zeros(2), rnd) + weights @ xi
+            inc, az = inclination_azimuth(body_axis_i(th + d[0], ps + d[1]))
+            st.append(SurveyStation(0.05 * k, inc, az))
+        samples.append(minimum_curvature(st)[-1])
+    mc = np.cov(np.array(samples).T)
+    np.testing.assert_allclose(np.sqrt(np.diag(mc))[0:2], np.sqrt(np.diag(cov[-1]))[0:2], rtol=0.1)
+    assert log.records[-1].position_cov_i is not None
+    np.testing.assert_allclose(log.records[-1].position_cov_i, cov[-1])
