@@ -39,11 +39,6 @@ class BHAConfig(_Strict):
     p_nom_n: float = Field(30.0, ge=0.0, description="nominal WOB above which WOB adds build")
     wob_build_span_n: float = Field(20.0, gt=0.0, description="WOB span over which build saturates")
 
-    @property
-    def dls_rad_m(self) -> float:
-        """Build rate of the bent motor when sliding, rad/m."""
-        return 2.0 * math.radians(self.bent_angle_deg) / (self.l1_m + self.l2_m)
-
 
 class RigConfig(_Strict):
     """Hoisting system, load cell and top drive (thesis §4.2–4.3, §6.2.3)."""

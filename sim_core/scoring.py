@@ -31,11 +31,6 @@ def target_errors(path_i: np.ndarray, targets_i: np.ndarray) -> list[float]:
     return [point_to_polyline_distance(path_i, t) for t in np.asarray(targets_i, dtype=float)]
 
 
-def score(path_i: np.ndarray, targets_i: np.ndarray) -> float:
-    """Thesis score: the sum of the per-target miss distances (m)."""
-    return float(sum(target_errors(path_i, targets_i)))
-
-
 def horizontal_miss_at_tvd(path_i: np.ndarray, target_i: np.ndarray) -> float | None:
     """Horizontal distance (m) from the target to where the path crosses the target's TVD.
 

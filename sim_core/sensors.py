@@ -18,7 +18,7 @@ In {Ic} gravity points along +x_c (straight down). Every noise source draws from
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -112,7 +112,6 @@ class Measurement:
     acc_b: np.ndarray | None = None  # physical mode raw vectors, body frame
     mag_b: np.ndarray | None = None
     gyro_b: np.ndarray | None = None
-    extra: dict = field(default_factory=dict)
 
 
 class IMU:

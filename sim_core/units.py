@@ -9,26 +9,6 @@ RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 INCH_M = 0.0254
 
 
-def rpm_to_rad_s(rpm: float) -> float:
-    """Motor speed in RPM → angular rate in rad/s."""
-    return rpm * RPM_TO_RAD_S
-
-
-def rad_s_to_rpm(rad_s: float) -> float:
-    """Angular rate in rad/s → RPM."""
-    return rad_s * RAD_S_TO_RPM
-
-
-def dls_rad_m_to_deg_m(dls_rad_m: float) -> float:
-    """Dogleg severity rad/m → °/m (the thesis's 0.7575 rad/m is 43.4 °/m)."""
-    return math.degrees(dls_rad_m)
-
-
-def dls_deg_m_to_rad_m(dls_deg_m: float) -> float:
-    """Dogleg severity °/m → rad/m."""
-    return math.radians(dls_deg_m)
-
-
 M_S_TO_CM_MIN = 6000.0  # ROP: m/s → cm/min (the rig's 0.67 cm/min is 1.117e-4 m/s)
 
 

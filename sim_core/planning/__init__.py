@@ -15,14 +15,13 @@ from typing import Any
 
 import numpy as np
 
+from sim_core.model import bent_angle_for_dls, dls_for_bent_angle
 from sim_core.planning.angle_reference import tool_face_reference
 from sim_core.planning.circle import (
     Circle,
-    bent_angle_for_dls,
     circle_path,
     circle_path_from_kickoff,
     circle_through,
-    dls_for_bent_angle,
 )
 from sim_core.planning.nmpc_path import nmpc_path
 from sim_core.planning.path import ReferencePath

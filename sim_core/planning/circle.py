@@ -200,27 +200,3 @@ def circle_path_from_kickoff(
     line = k + np.linspace(0.0, 1.0, n_lead)[:, None] * lead
     pts = np.vstack([line[:-1], arc.points_i])
     return ReferencePath.from_points(pts, "circle", arc.warnings, info)
-
-
-def bent_angle_for_dls(dls_rad_m: float, l1_m: float, l2_m: float, k_s: float = 1.0) -> float:
-    """Bent angle α (rad) that drills `dls_rad_m` (rad/m): α = ½·k_s·DLS·(L1 + L2) (eq. 6.30).
-
-    l1_m: bit to bend, l2_m: bend to the first stabiliser contact (m); k_s: empirical scale
-    (thesis §8.1.2: 1.2).
-    """
-    _check_lengths(l1_m, l2_m)
-    return 0.5 * k_s * dls_rad_m * (l1_m + l2_m)
-
-
-def dls_for_bent_angle(alpha_rad: float, l1_m: float, l2_m: float) -> float:
-    """DLS (rad/m) a bent angle `alpha_rad` builds: 2α/(L1 + L2) (eq. 3.4).
-
-    α = 5.1°, L1 = 0.15 m, L2 = 0.085 m → 0.7575 rad/m (43.4 °/m).
-    """
-    _check_lengths(l1_m, l2_m)
-    return 2.0 * alpha_rad / (l1_m + l2_m)
-
-
-def _check_lengths(l1_m: float, l2_m: float) -> None:
-    if not (l1_m >= 0 and l2_m >= 0 and l1_m + l2_m > 0):
-        raise ValueError(f"need L1, L2 >= 0 with L1 + L2 > 0, got L1={l1_m}, L2={l2_m}")

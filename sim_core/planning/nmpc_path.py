@@ -16,7 +16,7 @@ about `step_m` per interval (the targets' TVDs are nodes), RK4 with two substeps
 Objective — the sum of the horizontal misses at the targets' TVDs (the score the competition
 uses; SPEC §12's floor), smoothed as √(|m|² + ε²), plus tiny terms on the slide share and the
 tool-face changes that pick the smoothest of equally good plans. The returned `cost_m` is the sum
-of the misses alone, in metres, comparable across bent angles: rank BHAs by it (`rank_bent_angles`).
+of the misses alone, in metres, comparable across bent angles (a planner can rank BHAs by it).
 The problem has local minima, so it is solved from several initial guesses (tool faces towards
 each target, a few slide shares) and the best is kept.
 
@@ -248,20 +248,3 @@ def nmpc_path(
         step_m=0.02 if step_m is None else step_m,
         samples=samples,
     ).path
-
-
-def rank_bent_angles(
-    scenario: Scenario, angles_deg: list[float] | None = None, slide_max: float | None = None
-) -> list[tuple[float, float]]:
-    """[(bent angle °, plan cost m)] best first, for the BHAs on the rig floor."""
-    angles = scenario.bha.bent_angles_available_deg if angles_deg is None else angles_deg
-    kick = np.array([0.0, 0.0, scenario.operation.pilot_depth_m])
-    sm = scenario.path.nmpc_slide_max if slide_max is None else slide_max
-    out = []
-    for a in angles:
-        p = ModelParams.from_scenario(scenario, bent_angle_deg=a)
-        res = plan(
-            kick, np.asarray(scenario.targets), p, slide_max=sm, step_m=scenario.path.nmpc_step_m
-        )
-        out.append((float(a), res.cost_m))
-    return sorted(out, key=lambda t: t[1])

@@ -6,12 +6,20 @@ import math
 
 import casadi as ca
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sim_core.config import Scenario
 from sim_core.frames import body_axis_i, control_to_inertial, inclination_azimuth, rot_ic_body
-from sim_core.model import ModelParams, derivative, hoist_gain, load_cell_wob
+from sim_core.model import (
+    ModelParams,
+    bent_angle_for_dls,
+    derivative,
+    dls_for_bent_angle,
+    hoist_gain,
+    load_cell_wob,
+)
 
 S3 = [[0, 0, 0.2], [0.07, 0, 0.5], [0.2, 0.05, 0.8]]
 PARAMS = ModelParams.from_scenario(Scenario(targets=S3))
@@ -138,3 +146,13 @@ def test_batched_numpy_matches_single_runs():
         np.testing.assert_allclose(
             out[:, k], derivative(xb[:, k], ub[:, k], PARAMS, 1e-3), rtol=1e-12
         )
+
+
+def test_bent_angle_dls_closed_form():
+    alpha = math.radians(5.1)
+    assert dls_for_bent_angle(alpha, 0.15, 0.085) == pytest.approx(0.7575, abs=1e-4)
+    assert bent_angle_for_dls(0.7575, 0.15, 0.085) == pytest.approx(alpha, abs=1e-4)
+    assert bent_angle_for_dls(0.7575, 0.15, 0.085, k_s=1.2) == pytest.approx(1.2 * alpha, abs=2e-4)
+    assert bent_angle_for_dls(dls_for_bent_angle(0.07, 0.2, 0.1), 0.2, 0.1) == pytest.approx(0.07)
+    with pytest.raises(ValueError):
+        dls_for_bent_angle(alpha, 0.0, 0.0)

@@ -1,4 +1,4 @@
-"""Circle through three points, the circle path and bent-angle sizing (thesis eqs. 3.4, 6.30)."""
+"""Circle through three points and the circle path."""
 
 import math
 
@@ -8,11 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sim_core.planning import (
-    bent_angle_for_dls,
     circle_path,
     circle_path_from_kickoff,
     circle_through,
-    dls_for_bent_angle,
 )
 
 S1_KICKOFF = np.array([0.0, 0.0, 0.1016])
@@ -107,16 +105,6 @@ def test_start_tangent_warning():
     off = circle_path(p1, p2, p3, start_tangent_i=np.array([0.2, 1.0, 0.0]))
     assert any("off the hole direction" in w for w in off.warnings)
     assert off.info["start_tangent_dev_rad"] == pytest.approx(math.atan(0.2))
-
-
-def test_bent_angle_dls_closed_form():
-    alpha = math.radians(5.1)
-    assert dls_for_bent_angle(alpha, 0.15, 0.085) == pytest.approx(0.7575, abs=1e-4)
-    assert bent_angle_for_dls(0.7575, 0.15, 0.085) == pytest.approx(alpha, abs=1e-4)
-    assert bent_angle_for_dls(0.7575, 0.15, 0.085, k_s=1.2) == pytest.approx(1.2 * alpha, abs=2e-4)
-    assert bent_angle_for_dls(dls_for_bent_angle(0.07, 0.2, 0.1), 0.2, 0.1) == pytest.approx(0.07)
-    with pytest.raises(ValueError):
-        dls_for_bent_angle(alpha, 0.0, 0.0)
 
 
 def test_circle_from_kickoff_s1():
