@@ -204,7 +204,13 @@ class MPCConfig(_Strict):
         "sqp", description="NMPC: Gauss–Newton SQP with a line search (max_iter) or ipopt"
     )
     max_iter: int = Field(3, ge=1, le=200, description="NMPC SQP iterations per step (1: RTI)")
-    time_budget_s: float = Field(0.1, gt=0.0, description="later solves fall back to the PID")
+    time_budget_s: float | None = Field(
+        None,
+        gt=0.0,
+        description="wall-clock budget of one solve, s; a later solve falls back to the PID. "
+        "None: no wall-clock check, so a run depends only on its scenario and seed (with a "
+        "budget it depends on the machine's load: set one when steering a real rig)",
+    )
     wob_control: Literal["mpc", "pid"] = Field("mpc", description="who commands the HM")
 
 

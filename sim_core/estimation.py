@@ -27,7 +27,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from sim_core.backend import CASADI, BufferedFunction
 from sim_core.config import EstimatorConfig
 from sim_core.frames import inertial_to_control, wrap_to_pi
-from sim_core.model import ModelParams, derivative
+from sim_core.model import ModelParams, ParamStore, as_store, derivative
 from sim_core.sensors import Measurement, gravity_tilt_angles
 
 
@@ -137,21 +137,29 @@ class EKFEstimator:
     """The twin's estimator; `step(measurement, td_rpm)` once per tick."""
 
     def __init__(
-        self, cfg: EstimatorConfig, params: ModelParams, dt: float, on_bottom_wob_n: float
+        self,
+        cfg: EstimatorConfig,
+        params: ParamStore | ModelParams,
+        dt: float,
+        on_bottom_wob_n: float,
     ):
         self.cfg = cfg
-        self.params = params
+        self.store = as_store(params)
+        self.params = self.store.params
+        self._version = self.store.version
         self.dt = dt
         self.with_bias = cfg.estimate_bias
         self.nx = 8 if self.with_bias else 6
         self._build()
-        self.depth = DepthTracker(params.k_wc_n_m, on_bottom_wob_n)
+        self.depth = DepthTracker(self.params.k_wc_n_m, on_bottom_wob_n)
         self.reset()
 
-    def set_params(self, params: ModelParams) -> None:
-        """Another BHA: rebuild the model functions, keep the estimate."""
-        self.params = params
-        self._build()
+    def _follow_store(self) -> None:
+        """Another BHA in the store: rebuild the model functions, keep the estimate."""
+        if self._version != self.store.version:
+            self.params = self.store.params
+            self._version = self.store.version
+            self._build()
 
     def _build(self) -> None:
         if self.cfg.backend == "filterpy":
@@ -178,6 +186,7 @@ class EKFEstimator:
         self.wob = 0.0
 
     def step(self, m: Measurement) -> Estimate:
+        self._follow_store()
         dt = self.dt
         inc, rop_f, self.bit_md, self.on_bottom = self.depth.update(m, dt)
         self.rop = rop_f

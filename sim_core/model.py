@@ -88,6 +88,11 @@ class ParamStore:
         self.version += 1
 
 
+def as_store(params: ParamStore | ModelParams) -> ParamStore:
+    """The store itself, or a new store holding `params` (a part built on its own)."""
+    return params if isinstance(params, ParamStore) else ParamStore(params)
+
+
 def hoist_gain(lead_m: float, screw_diameter_m: float) -> float:
     """k_hm = lead/(60·π·d_bs): hoisting speed (m/s) per motor RPM (thesis eq. 6.26)."""
     return lead_m / (60.0 * math.pi * screw_diameter_m)

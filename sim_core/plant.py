@@ -19,7 +19,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_core.config import Scenario
-from sim_core.model import ModelParams, derivative, hoist_speed_m_s, load_cell_wob
+from sim_core.model import (
+    ModelParams,
+    ParamStore,
+    as_store,
+    derivative,
+    hoist_speed_m_s,
+    load_cell_wob,
+)
 
 
 @dataclass
@@ -57,9 +64,11 @@ def _slew(current: float, target: float, rate: float, dt: float) -> float:
 class Plant:
     """Truth integration of the rig for one scenario; `step(command)` advances by dt."""
 
-    def __init__(self, scenario: Scenario, rng: np.random.Generator, params: ModelParams):
+    def __init__(
+        self, scenario: Scenario, rng: np.random.Generator, params: ParamStore | ModelParams
+    ):
         self.sc = scenario
-        self.params = params
+        self.store = as_store(params)
         self.rng = rng
         self.dt = scenario.dt_s
         self.reset()
@@ -78,9 +87,10 @@ class Plant:
         self.motor_on_time = 0.0
         self.on_bottom = False
 
-    def set_params(self, params: ModelParams) -> None:
-        """Swap the BHA (e.g. another bent sub) — only meaningful while out of the hole."""
-        self.params = params
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (read from the twin's one store)."""
+        return self.store.params
 
     def jam(self) -> None:
         """Stall the downhole motor: ROP is 0 until the bit is picked up off bottom."""

@@ -1,8 +1,9 @@
 """Sources of measurements: the simulated rig (plant + sensors); a connected rig plugs in the same way.
 
 A source is anything with `reset(seed) -> Measurement`, `step(command) -> Measurement`,
-`truth() -> PlantState | None` and the rig-floor hooks `jam()` and `set_params(params)`
-(Gymnasium-style: one step verb, interchangeable sources).
+`truth() -> PlantState | None` and the rig-floor hook `jam()` (Gymnasium-style: one step verb,
+interchangeable sources). A simulated source reads the model parameters from the twin's one
+`ParamStore`, so a bent-sub change reaches it without being pushed.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from sim_core.config import Scenario
-from sim_core.model import ModelParams
+from sim_core.model import ModelParams, ParamStore, as_store
 from sim_core.plant import Command, Plant, PlantState
 from sim_core.sensors import IMU, Measurement
 from sim_core.units import RPM_TO_RAD_S
@@ -23,22 +24,21 @@ class Source(Protocol):
     def step(self, command: Command) -> Measurement: ...
     def truth(self) -> PlantState | None: ...
     def jam(self) -> None: ...
-    def set_params(self, params: ModelParams) -> None: ...
 
 
 class SimulatedRig:
     """Plant plus sensors, every random draw from one generator seeded by the scenario."""
 
-    def __init__(self, scenario: Scenario, params: ModelParams | None = None):
+    def __init__(self, scenario: Scenario, params: ParamStore | ModelParams | None = None):
         self.sc = scenario
-        self.params = params or ModelParams.from_scenario(scenario)
+        self.store = as_store(params or ModelParams.from_scenario(scenario))
         self.reset(scenario.seed)
 
     def reset(self, seed: int | None = None) -> Measurement:
         seed = self.sc.seed if seed is None else seed
         root = np.random.SeedSequence(seed)
         plant_seq, imu_seq, meas_seq = root.spawn(3)
-        self.plant = Plant(self.sc, np.random.default_rng(plant_seq), self.params)
+        self.plant = Plant(self.sc, np.random.default_rng(plant_seq), self.store)
         self.imu = IMU(self.sc.noise, np.random.default_rng(imu_seq))
         self.rng = np.random.default_rng(meas_seq)
         return self._measure()
@@ -53,9 +53,10 @@ class SimulatedRig:
     def jam(self) -> None:
         self.plant.jam()
 
-    def set_params(self, params: ModelParams) -> None:
-        self.params = params
-        self.plant.set_params(params)
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (read from the twin's one store)."""
+        return self.store.params
 
     def _measure(self) -> Measurement:
         p = self.plant

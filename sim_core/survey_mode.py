@@ -52,7 +52,14 @@ from sim_core.config import Scenario
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.estimation import Estimate
 from sim_core.frames import bit_direction_i, body_axis_i, inclination_azimuth
-from sim_core.guidance import DEFAULT_MAGNETIC_BELOW_INC_RAD, tool_face_gravity, tool_face_magnetic
+from sim_core.guidance import (
+    DEFAULT_MAGNETIC_BELOW_INC_RAD,
+    TargetGuidance,
+    guidance_for_targets,
+    tool_face_gravity,
+    tool_face_magnetic,
+)
+from sim_core.model import ModelParams, ParamStore, as_store
 from sim_core.plant import Command
 from sim_core.sensors import Measurement, gravity_tilt_angles
 from sim_core.survey import SurveyStation, dls_rad_m, minimum_curvature
@@ -99,7 +106,7 @@ class SurveyRecord:
     qc_reason: str = ""
     retakes: int = 0
     position_i: tuple[float, float, float] | None = None  # by minimum curvature, {I}
-    guidance: list = field(default_factory=list)  # from this station projected to the bit
+    guidance: list[TargetGuidance] = field(default_factory=list)  # from this station, at the bit
 
     def as_dict(self) -> dict:
         s = self.station
@@ -153,9 +160,9 @@ def correct_tilt_for_bias(
 class SurveyTaker:
     """Collects the IMU over one measuring window and turns it into a `SurveyRecord`."""
 
-    def __init__(self, sc: Scenario, alpha_rad: float):
+    def __init__(self, sc: Scenario, store: ParamStore | ModelParams):
         self.sc = sc
-        self.alpha = alpha_rad
+        self.store = as_store(store)
         self.offset = sensor_offset_m(sc)
         self.start()
 
@@ -194,7 +201,7 @@ class SurveyTaker:
         theta, psi = correct_tilt_for_bias(phi, th_m, ps_m, bias)
         t_i = body_axis_i(theta, psi)
         inc, az = inclination_azimuth(t_i)
-        bend = bit_direction_i(phi, theta, psi, self.alpha)
+        bend = bit_direction_i(phi, theta, psi, self.store.params.alpha_rad)  # the BHA now
         bend = bend - float(bend @ t_i) * t_i
         if inc < DEFAULT_MAGNETIC_BELOW_INC_RAD:
             tf, tf_mode = tool_face_magnetic(bend), "magnetic"
@@ -328,3 +335,62 @@ class SurveyLog:
         bit = SurveyStation(md_m=bit_md_m, inclination_rad=inc, azimuth_rad=az)
         p = minimum_curvature([last, bit], pos[-1])[-1]
         return p, bit
+
+
+# ----------------------------------------------------------------------------- the SURVEY mode
+def survey_guidance(
+    log: SurveyLog, est: Estimate, tangent_i: np.ndarray, targets_i: np.ndarray, dls_rad_m: float
+) -> list[TargetGuidance]:
+    """Guidance from the last survey station projected to the bit (empty before one)."""
+    if not len(log):
+        return []
+    p, st = log.projected_to_bit(est.md_m, tangent_i)
+    return guidance_for_targets(p, st.tangent_i, targets_i, dls_rad_m)
+
+
+class SurveyStage:
+    """What the twin does in SURVEY: the taker's measuring window, quality control and retakes,
+    the booking into the well's survey log and, optionally, the estimator's position update
+    from the station projected to the bit."""
+
+    def __init__(self, sc: Scenario, store: ParamStore, estimator, targets_i: np.ndarray):
+        self.sc = sc
+        self.store = store
+        self.estimator = estimator
+        self.targets_i = targets_i
+        self.taker = SurveyTaker(sc, store)
+        self.reset()
+
+    def reset(self) -> None:
+        self.log = SurveyLog()
+        self.taker.start()
+
+    def step(self, ctx: ControlContext, simple, sup) -> tuple[ControlOutput, SurveyRecord | None]:
+        """One tick in SURVEY: the command, and the record booked this tick (if any)."""
+        booked = None
+        if sup.entered:
+            self.taker.start()
+        if sup.survey_stage == "measure":
+            self.taker.add(ctx.meas, ctx.est)
+        elif sup.survey_ready:
+            booked = self._book(ctx, sup)
+        return survey_command(ctx, simple, sup.survey_stage), booked
+
+    def _book(self, ctx: ControlContext, sup) -> SurveyRecord | None:
+        est = ctx.est
+        rec = self.taker.finish(
+            ctx.t_s, est, retakes=sup.survey_retakes, offset_m=sup.sensor_offset()
+        )
+        if not rec.qualified and sup.retake_survey(ctx.t_s, rec.qc_reason):
+            self.taker.start()
+            return None
+        self.log.add(rec)
+        if rec.position_i is None:
+            return rec
+        dls = self.store.params.dls_rad_m
+        rec.guidance = survey_guidance(self.log, est, ctx.tangent_i, self.targets_i, dls)
+        op = self.sc.operation
+        if op.survey_update_estimator:
+            p_bit, _ = self.log.projected_to_bit(est.md_m, ctx.tangent_i)
+            self.estimator.position_update(p_bit, op.survey_position_std_m)
+        return rec

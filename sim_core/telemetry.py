@@ -1,115 +1,226 @@
-"""The one record per tick: a Frame. Recorders, the 3-D scene, the rig-floor page, REST and the
-CLI all read Frames; none reaches into the loop.
+"""The one record per tick: a Frame — the contract between the loop and everything around it.
 
-Positions are in {I} (x north, y east, z down, m); angles in rad; speeds in RPM; SI otherwise.
-`truth` is None for a connected rig. `row()` flattens a Frame for time-series files.
+The loop emits Frames; the recorder, the live session, the 3-D scene, the rig-floor page, REST,
+the deliverables and the CLI read Frames (and the run's `RunInfo`), never the twin's parts. A
+list of Frames from a live twin, a socket or a file drives every edge the same way.
+
+Each field is defined once, here, with its meaning and units (`doc`); the time-series row
+(`Frame.row`, one flattening rule: `flatten`), the wire form and the JSON Schema
+(`server.schema`) are all generated from these definitions.
+
+Positions are in {I} (x north, y east, z down, m); Euler angles of the BHA in {Ic}; angles in
+rad; motor speeds in RPM; SI otherwise. `truth` is None for a connected rig. Besides the state of
+the tick a Frame carries the tick's events: supervisor transitions, a survey record booked, the
+guidance recorded when the bit passed a target's depth.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from sim_core.guidance import TargetGuidance
+from sim_core.supervisor import Transition
+from sim_core.survey_mode import SurveyRecord
 
-@dataclass
+XYZ = ("x", "y", "z")
+EULER = ("phi", "theta", "psi")
+
+
+def doc(text: str, *, default: Any = dataclasses.MISSING, parts: tuple[str, ...] | None = None):
+    """A dataclass field with its description (and, for vectors, the names of its components).
+
+    A mutable default ([]) is given as a factory.
+    """
+    meta = {"doc": text}
+    if parts is not None:
+        meta["parts"] = parts
+    if isinstance(default, list):
+        return field(default_factory=list, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(slots=True)
+class TruthRecord:
+    """The simulated rig's truth at the tick (simulation only)."""
+
+    pos_i: np.ndarray = doc("true bit position in {I}, m", parts=XYZ)
+    euler: np.ndarray = doc("true BHA roll φ, pitch θ, yaw ψ in {Ic}, rad", parts=EULER)
+    wob_n: float = doc("true weight on bit, N")
+    rop_m_s: float = doc("true rate of penetration, m/s")
+    p_hm_m: float = doc("true hoisting-motor position, m, down positive")
+    l_drilled_m: float = doc("hole drilled so far along the hole, m")
+    jammed: bool = doc("the downhole motor is stalled (jam drilling)")
+
+
+@dataclass(slots=True)
+class TargetPassed:
+    """Guidance recorded when the estimated bit passed a target's depth (TVD), for the targets
+    from that one on."""
+
+    target: int = doc("index of the target whose depth was passed (0-based)")
+    t_s: float = doc("simulated time, s")
+    md_m: float = doc("estimated hole MD then, m")
+    estimate: list[TargetGuidance] = doc("guidance from the estimate", default=[])
+    truth: list[TargetGuidance] | None = doc("guidance from the truth (simulation)", default=None)
+    survey: list[TargetGuidance] | None = doc(
+        "guidance from the last survey projected to the bit (once there is one)", default=None
+    )
+
+    def as_dict(self) -> dict:
+        """The summary's `guidance_at_targets` entry (display units, see TargetGuidance)."""
+        out: dict = {
+            "target": self.target,
+            "t_s": self.t_s,
+            "md_m": self.md_m,
+            "estimate": [g.as_dict() for g in self.estimate],
+        }
+        if self.truth is not None:
+            out["truth"] = [g.as_dict() for g in self.truth]
+        if self.survey is not None:
+            out["survey"] = [g.as_dict() for g in self.survey]
+        return out
+
+
+@dataclass(slots=True)
 class Frame:
-    t_s: float
-    mode: str
-    phase: str
-    reason: str
+    # time and supervisor
+    t_s: float = doc("simulated time since the run started, s")
+    mode: str = doc("supervisor mode (drilling state machine, SPEC §5)")
+    phase: str = doc("'vertical' (pilot hole) or 'directional'")
+    reason: str = doc("why the supervisor entered the current mode")
     # measurements
-    hm_pos_m: float
-    hm_rpm: float
-    td_rpm: float
-    td_angle_rad: float
-    td_torque_nm: float
-    wob_n: float
-    imu_phi: float
-    imu_theta: float
-    imu_psi: float
+    hm_pos_m: float = doc("hoisting-motor position (encoder), m, down positive")
+    hm_rpm: float = doc("hoisting-motor speed, RPM")
+    td_rpm: float = doc("top-drive speed, RPM")
+    td_angle_rad: float = doc("top-drive angle, rad (not wrapped)")
+    td_torque_nm: float = doc("top-drive torque, N·m")
+    wob_n: float = doc("weight on bit from the load cell, N")
+    imu_phi: float = doc("IMU roll φ in {Ic}, rad")
+    imu_theta: float = doc("IMU pitch θ in {Ic}, rad")
+    imu_psi: float = doc("IMU yaw ψ in {Ic}, rad")
     # estimate
-    est_pos_i: np.ndarray
-    est_euler: np.ndarray  # φ, θ, ψ in {Ic}
-    est_inc_rad: float
-    est_az_rad: float
-    est_md_m: float
-    est_bit_md_m: float
-    est_rop_m_s: float
-    est_bias: np.ndarray
-    est_pos_var_m2: float  # trace of the position covariance
-    on_bottom: bool
+    est_pos_i: np.ndarray = doc("estimated bit position in {I} (north, east, down), m", parts=XYZ)
+    est_euler: np.ndarray = doc("estimated BHA roll φ, pitch θ, yaw ψ in {Ic}, rad", parts=EULER)
+    est_inc_rad: float = doc("hole inclination from vertical, rad")
+    est_az_rad: float = doc("hole azimuth from north, clockwise, rad")
+    est_md_m: float = doc("measured depth of the hole bottom, m")
+    est_bit_md_m: float = doc(
+        "measured depth of the bit now (off bottom: above the hole bottom), m"
+    )
+    est_rop_m_s: float = doc("rate of penetration, m/s")
+    est_bias: np.ndarray = doc(
+        "estimated accelerometer bias states (y, z body), g", parts=("y", "z")
+    )
+    est_pos_var_m2: float = doc("trace of the estimated position covariance, m²")
+    on_bottom: bool = doc("the bit is on bottom (WOB above the on-bottom threshold)")
     # command and control
-    cmd_td_rpm: float
-    cmd_hm_rpm: float
-    cmd_motor_on: bool
-    slide_fraction: float
-    sliding: bool
-    dls_required_rad_m: float
-    solve_time_s: float
-    ctrl_status: str
-    fallback: bool
+    cmd_td_rpm: float = doc("top-drive speed command, RPM")
+    cmd_hm_rpm: float = doc("hoisting-motor speed command, RPM")
+    cmd_motor_on: bool = doc("downhole motor commanded on")
+    slide_fraction: float = doc("share of the rotate/slide cycle spent sliding, 0 to 1")
+    sliding: bool = doc("sliding (top drive holds the tool face) rather than rotating")
+    dls_required_rad_m: float = doc("build the directional controller asks for, rad/m")
+    solve_time_s: float = doc("controller solve time, s")
+    ctrl_status: str = doc("controller status text")
+    fallback: bool = doc("the controller fell back to the directional PID this tick")
     # reference
-    phi_ref: float | None
-    ref_pos_i: np.ndarray | None
-    aim_pos_i: np.ndarray | None
-    cross_track_m: float | None
-    next_target: int
-    guidance: list = field(default_factory=list)  # TargetGuidance per target, from the estimate
-    truth: dict | None = None
-    guidance_truth: list = field(default_factory=list)  # same from the truth (simulation)
-    guidance_survey: list = field(default_factory=list)  # from the last survey, projected to bit
-    survey_stage: str | None = None  # "pickup", "settle", "measure", "done" in SURVEY
-    survey_count: int = 0  # definitive survey stations so far
+    phi_ref: float | None = doc("tool-face (roll) reference φ_r, rad, unwrapped near φ")
+    ref_pos_i: np.ndarray | None = doc("reference point on the path in {I}, m", parts=XYZ)
+    aim_pos_i: np.ndarray | None = doc("point the controller aims at in {I}, m", parts=XYZ)
+    cross_track_m: float | None = doc("distance from the bit to the reference path, m")
+    next_target: int = doc("index of the next target not yet passed (0-based)")
+    # the BHA now (a bent-sub change shows here)
+    bent_angle_rad: float = doc("bent-sub angle α of the BHA in the hole, rad")
+    bha_dls_rad_m: float = doc("the BHA's build rate when sliding, 2α/(L1+L2), rad/m")
+    # guidance (SPEC §9)
+    guidance: list[TargetGuidance] = doc(
+        "guidance to every target from the estimate (SPEC §9)", default=[]
+    )
+    guidance_truth: list[TargetGuidance] = doc(
+        "the same guidance from the simulated truth", default=[]
+    )
+    guidance_survey: list[TargetGuidance] = doc(
+        "the same guidance from the last survey station projected to the bit", default=[]
+    )
+    # survey mode
+    survey_stage: str | None = doc("stage of the SURVEY mode, null outside it", default=None)
+    survey_count: int = doc("definitive survey stations so far", default=0)
+    safety_count: int = doc("safety sequences started so far in this run", default=0)
+    # how the run stands (Gymnasium's terminated / truncated)
+    terminated: bool = doc("the operation ended (FINISHED or ABORTED)", default=False)
+    truncated: bool = doc("stopped at the scenario's time limit before it ended", default=False)
+    # the truth (simulation only)
+    truth: TruthRecord | None = doc("simulated truth; null for a connected rig", default=None)
+    # events of this tick
+    transitions: list[Transition] = doc("supervisor transitions during this tick", default=[])
+    survey: SurveyRecord | None = doc("survey record booked during this tick", default=None)
+    targets_passed: list[TargetPassed] = doc(
+        "guidance recorded as the bit passed targets' depths this tick", default=[]
+    )
+
+    @property
+    def true_pos_i(self) -> np.ndarray | None:
+        """True bit position in {I}, m (None for a connected rig)."""
+        return None if self.truth is None else self.truth.pos_i
 
     def row(self) -> dict:
-        """Flat dict of scalars for CSV/Parquet."""
-        out = {
-            "t_s": self.t_s,
-            "mode": self.mode,
-            "phase": self.phase,
-            "hm_pos_m": self.hm_pos_m,
-            "hm_rpm": self.hm_rpm,
-            "td_rpm": self.td_rpm,
-            "td_angle_rad": self.td_angle_rad,
-            "td_torque_nm": self.td_torque_nm,
-            "wob_n": self.wob_n,
-            "imu_phi": self.imu_phi,
-            "imu_theta": self.imu_theta,
-            "imu_psi": self.imu_psi,
-            "est_x_m": self.est_pos_i[0],
-            "est_y_m": self.est_pos_i[1],
-            "est_z_m": self.est_pos_i[2],
-            "est_phi": self.est_euler[0],
-            "est_theta": self.est_euler[1],
-            "est_psi": self.est_euler[2],
-            "est_inc_rad": self.est_inc_rad,
-            "est_az_rad": self.est_az_rad,
-            "est_md_m": self.est_md_m,
-            "est_bit_md_m": self.est_bit_md_m,
-            "est_rop_m_s": self.est_rop_m_s,
-            "est_bias_y": self.est_bias[0],
-            "est_bias_z": self.est_bias[1],
-            "est_pos_var_m2": self.est_pos_var_m2,
-            "on_bottom": int(self.on_bottom),
-            "cmd_td_rpm": self.cmd_td_rpm,
-            "cmd_hm_rpm": self.cmd_hm_rpm,
-            "cmd_motor_on": int(self.cmd_motor_on),
-            "slide_fraction": self.slide_fraction,
-            "sliding": int(self.sliding),
-            "dls_required_rad_m": self.dls_required_rad_m,
-            "solve_time_s": self.solve_time_s,
-            "ctrl_status": self.ctrl_status,
-            "fallback": int(self.fallback),
-            "phi_ref": np.nan if self.phi_ref is None else self.phi_ref,
-            "next_target": self.next_target,
-            "survey_count": self.survey_count,
-            "cross_track_m": np.nan if self.cross_track_m is None else self.cross_track_m,
-        }
-        for key, v in (("ref", self.ref_pos_i), ("aim", self.aim_pos_i)):
-            for k, c in enumerate("xyz"):
-                out[f"{key}_{c}_m"] = np.nan if v is None else v[k]
-        if self.truth is not None:
-            for k, v in self.truth.items():
-                out[f"true_{k}"] = v
-        return out
+        """The Frame as one flat time-series row (see `flatten`)."""
+        return flatten(self)
+
+
+# ----------------------------------------------------------------------------- one flattening rule
+def field_doc(cls: type, name: str) -> str | None:
+    """The description of a field of one of the Frame's record types."""
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            return f.metadata.get("doc")
+    return None
+
+
+def _flat_into(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    if v is None:
+        out[prefix] = math.nan
+    elif dataclasses.is_dataclass(v):
+        for f in dataclasses.fields(v):
+            _flat_into(out, f"{prefix}_{f.name}", getattr(v, f.name), f.metadata.get("parts"))
+    elif isinstance(v, list):
+        for k, item in enumerate(v, start=1):
+            _flat_into(out, f"{prefix}_{k}", item, None)
+    elif isinstance(v, (np.ndarray, tuple)):
+        names = parts if parts is not None and len(parts) == len(v) else range(len(v))
+        for n, x in zip(names, v, strict=True):
+            out[f"{prefix}_{n}"] = x
+    elif isinstance(v, (bool, np.bool_)):
+        out[prefix] = int(v)
+    else:
+        out[prefix] = v
+
+
+def flatten(record: Any) -> dict:
+    """A record as a flat dict of scalars, by one rule.
+
+    Scalars keep their field name (bools become 0/1, None becomes nan); a vector field becomes
+    `name_<part>` with the part names of its definition (`est_pos_i_x`, `est_euler_phi`); a
+    nested record `name_<field>` (`truth_wob_n`); a list `name_<k>_…` with k from 1
+    (`guidance_2_dls_required_deg_m`, `transitions_1_to_mode`). Rows of one run may differ in
+    their columns (events, guidance lists): a table takes the union.
+    """
+    out: dict = {}
+    for f in dataclasses.fields(record):
+        _flat_into(out, f.name, getattr(record, f.name), f.metadata.get("parts"))
+    return out
+
+
+def frame_columns(rows: list[dict]) -> list[str]:
+    """The union of the rows' columns, in the order they first appear."""
+    seen: dict[str, None] = {}
+    for r in rows:
+        for k in r:
+            if k not in seen:
+                seen[k] = None
+    return list(seen)

@@ -10,7 +10,7 @@ from sim_core.config import Scenario, ScenarioError
 from sim_core.control.base import ControlContext, ControlOutput, DirectionalController
 from sim_core.control.directional_pid import DirectionalPID
 from sim_core.control.simple import SimpleOperations
-from sim_core.model import ModelParams
+from sim_core.model import ModelParams, ParamStore
 
 Factory = Callable[[Scenario, ModelParams, SimpleOperations], DirectionalController]
 
@@ -49,7 +49,7 @@ def available_controllers() -> list[str]:
 
 
 def make_directional(
-    sc: Scenario, params: ModelParams, simple: SimpleOperations
+    sc: Scenario, params: ParamStore | ModelParams, simple: SimpleOperations
 ) -> DirectionalController:
     """The directional controller the scenario names."""
     kind = sc.controller.kind

@@ -10,7 +10,6 @@ import numpy as np
 
 from sim_core.config import Scenario
 from sim_core.estimation import Estimate
-from sim_core.model import ModelParams
 from sim_core.planning.path import ReferencePath
 from sim_core.planning.tracker import TrackPoint
 from sim_core.plant import Command
@@ -29,7 +28,6 @@ class ControlContext:
     entered: bool  # first tick of this mode: reset integrators
     est: Estimate
     meas: Measurement
-    params: ModelParams
     scenario: Scenario
     hoist_target_m: float
     phi_ref: float | None  # tool-face reference (rad), unwrapped near the estimate

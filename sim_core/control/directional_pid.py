@@ -21,22 +21,26 @@ import numpy as np
 from sim_core.config import Scenario
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.control.simple import SimpleOperations
+from sim_core.estimation import Estimate
 from sim_core.frames import TWO_PI, inertial_to_control
 from sim_core.guidance import arc_to_target
-from sim_core.model import ModelParams
+from sim_core.model import ModelParams, ParamStore, as_store
 from sim_core.planning.angle_reference import tool_face_reference
 from sim_core.plant import Command
 
 
-def steering_demand(ctx: ControlContext) -> tuple[float, float | None]:
-    """(curvature needed rad/m, tool face φ_r or None) for the arc from the bit to the aim."""
-    if ctx.aim_i is None:
+def steering_demand(
+    bit_i: np.ndarray, tangent_i: np.ndarray, aim_i: np.ndarray | None, est: Estimate
+) -> tuple[float, float | None]:
+    """(curvature needed rad/m, tool face φ_r or None) for the arc from the bit (position and
+    hole direction in {I}) through the aim point."""
+    if aim_i is None:
         return 0.0, None
-    arc = arc_to_target(ctx.bit_i, ctx.tangent_i, ctx.aim_i)
+    arc = arc_to_target(bit_i, tangent_i, aim_i)
     if arc.along_m <= 0.0 or not np.any(arc.bend_dir_i):
         return 0.0, None
     # the thesis's angle reference (eq. 6.34–6.36), pointed along the arc's bend direction
-    phi, theta, psi = ctx.est.x[3], ctx.est.x[4], ctx.est.x[5]
+    phi, theta, psi = est.x[3], est.x[4], est.x[5]
     n_c = inertial_to_control(arc.bend_dir_i)
     return arc.dls_rad_m, tool_face_reference(phi, theta, psi, np.zeros(3), n_c)
 
@@ -46,15 +50,17 @@ class DirectionalPID:
 
     name = "pid"
 
-    def __init__(self, sc: Scenario, params: ModelParams, simple: SimpleOperations):
+    def __init__(self, sc: Scenario, params: ParamStore | ModelParams, simple: SimpleOperations):
         self.sc = sc
-        self.params = params
+        self.store = as_store(params)
         self.simple = simple
         self.cfg = sc.controller
         self.reset()
 
-    def set_params(self, params: ModelParams) -> None:
-        self.params = params
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (read from the twin's one store)."""
+        return self.store.params
 
     def reset(self) -> None:
         self.cycle_start_md: float | None = None

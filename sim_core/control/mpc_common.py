@@ -35,7 +35,7 @@ Step logic (both controllers): a solve every Ts (1 s = every 10 ticks at dt = 0.
 tool face φ_cmd (the predicted φ after one step), the slide fraction f and the HM speed; between
 solves a 10 Hz inner loop realises them — the directional PID's tool-face position loop and its
 rotate/slide duty cycle (`DirectionalPID` with φ_r := φ_cmd, DLS_req := f·DLS), and the HM held
-at the solved speed. A failed solve, an injected failure or a solve over `time_budget_s` hands
+at the solved speed. A failed solve, an injected failure or a solve over `time_budget_s` (when set) hands
 that Ts to the directional PID with its own references; each such step counts one fallback.
 """
 
@@ -54,7 +54,7 @@ from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.control.directional_pid import DirectionalPID
 from sim_core.control.simple import SimpleOperations
 from sim_core.frames import bit_direction_ic, inertial_to_control, unwrap_near
-from sim_core.model import N_STATES, ModelParams, derivative
+from sim_core.model import N_STATES, ModelParams, ParamStore, as_store, derivative
 from sim_core.plant import Command
 from sim_core.units import RPM_TO_RAD_S
 
@@ -304,12 +304,14 @@ class PredictiveController:
 
     name = "predictive"
 
-    def __init__(self, sc: Scenario, params: ModelParams, simple: SimpleOperations):
+    def __init__(self, sc: Scenario, params: ParamStore | ModelParams, simple: SimpleOperations):
         self.sc = sc
         self.cfg: MPCConfig = sc.controller.mpc
         self.simple = simple
-        self.inner = DirectionalPID(sc, params, simple)
-        self.params = params
+        self.store = as_store(params)
+        self.inner = DirectionalPID(sc, self.store, simple)
+        self.params = self.store.params
+        self._version = self.store.version
         self.lo, self.hi = input_bounds(self.cfg, sc)
         self.c = min(self.cfg.control_horizon, self.cfg.prediction_horizon)
         self.n = self.cfg.prediction_horizon
@@ -318,11 +320,13 @@ class PredictiveController:
         self.reset()
 
     # -- interface
-    def set_params(self, params: ModelParams) -> None:
-        self.params = params
-        self.inner.set_params(params)
-        self._build()
-        self.reset()
+    def _follow_store(self) -> None:
+        """Rebuild the solver for new model parameters (a bent-sub change in the store)."""
+        if self._version != self.store.version:
+            self.params = self.store.params
+            self._version = self.store.version
+            self._build()
+            self.reset()
 
     def reset(self) -> None:
         self.inner.reset()
@@ -342,6 +346,7 @@ class PredictiveController:
         self.fail_pending_s = float(duration_s)
 
     def step(self, ctx: ControlContext) -> ControlOutput:
+        self._follow_store()
         if ctx.entered:
             self.simple.reset()
             self.reset()
@@ -390,7 +395,7 @@ class PredictiveController:
         status = res.status
         if ctx.t_s < self.fail_until:
             res = SolveResult(False, res.u0, "injected_failure")
-        elif res.ok and dt > self.cfg.time_budget_s:
+        elif res.ok and self.cfg.time_budget_s is not None and dt > self.cfg.time_budget_s:
             res = SolveResult(False, res.u0, "over_time_budget")
         elif res.ok and not np.all(np.isfinite(res.u0)):
             res = SolveResult(False, res.u0, "non_finite")

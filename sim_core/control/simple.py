@@ -16,7 +16,7 @@ from __future__ import annotations
 from sim_core.config import GainsPID, Scenario
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.control.pid import PID
-from sim_core.model import ModelParams
+from sim_core.model import ModelParams, ParamStore, as_store
 from sim_core.plant import Command
 from sim_core.supervisor import Mode
 from sim_core.units import RAD_S_TO_RPM
@@ -25,13 +25,19 @@ from sim_core.units import RAD_S_TO_RPM
 class WOBController:
     """Hoisting-motor command (RPM) that holds the WOB at a set point."""
 
-    def __init__(self, gains: GainsPID, params: ModelParams, speed_limit_rpm: float):
-        self.params = params
-        self.g = params.k_hm_m_s_per_rpm * params.k_wc_n_m  # N/s per RPM
+    def __init__(self, gains: GainsPID, params: ParamStore | ModelParams, speed_limit_rpm: float):
+        self.store = as_store(params)
+        p = self.store.params  # hoist and load cell: a bent-sub change leaves them as they are
+        self.g = p.k_hm_m_s_per_rpm * p.k_wc_n_m  # N/s per RPM
         self.pid = PID(gains.kp, gains.ki, 0.0, -speed_limit_rpm * self.g, speed_limit_rpm * self.g)
         self.kd = gains.kd
         self.prev_wob: float | None = None
         self.wob_rate = 0.0
+
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (read from the twin's one store)."""
+        return self.store.params
 
     def reset(self) -> None:
         self.pid.reset()
@@ -82,18 +88,16 @@ class OrientationController:
 class SimpleOperations:
     """Commands for every mode except directional drilling."""
 
-    def __init__(self, sc: Scenario, params: ModelParams):
+    def __init__(self, sc: Scenario, params: ParamStore | ModelParams):
         self.sc = sc
         op = sc.operation
+        params = as_store(params)
         self.wob = WOBController(sc.controller.wob, params, sc.rig.hm_speed_limit_rpm)
         self.orient = OrientationController(
             sc.controller.orientation, sc.controller.td_slide_limit_rpm
         )
-        self.k_hm = params.k_hm_m_s_per_rpm
+        self.k_hm = params.params.k_hm_m_s_per_rpm
         self.op = op
-
-    def set_params(self, params: ModelParams) -> None:
-        self.wob.params = params
 
     def reset(self) -> None:
         self.wob.reset()

@@ -44,12 +44,12 @@ def _num(v):
 
 FINGERPRINT_COLUMNS = {
     # fingerprint key: time-series column
-    "est_x_sum": "est_x_m",
-    "est_y_sum": "est_y_m",
-    "est_z_sum": "est_z_m",
-    "true_x_sum": "true_x_m",
-    "true_y_sum": "true_y_m",
-    "true_z_sum": "true_z_m",
+    "est_x_sum": "est_pos_i_x",
+    "est_y_sum": "est_pos_i_y",
+    "est_z_sum": "est_pos_i_z",
+    "true_x_sum": "truth_pos_i_x",
+    "true_y_sum": "truth_pos_i_y",
+    "true_z_sum": "truth_pos_i_z",
     "wob_sum": "wob_n",
     "cmd_td_sum": "cmd_td_rpm",
     "cmd_hm_sum": "cmd_hm_rpm",
@@ -58,7 +58,8 @@ FINGERPRINT_COLUMNS = {
 
 
 def fingerprint(rows: list[dict]) -> dict:
-    """Sums over every tick of a few columns that any change in the loop would move."""
+    """Sums over every tick of a few columns that any change in the loop would move (the
+    columns' names follow the time series'; the sums do not depend on them)."""
     out: dict = {"n_frames": len(rows)}
     for key, col in FINGERPRINT_COLUMNS.items():
         out[key] = float(sum(r[col] for r in rows))
