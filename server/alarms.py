@@ -12,9 +12,9 @@ import numpy as np
 from sim_core.config import Scenario
 from sim_core.frames import rot_i_body, tangent_from_inclination_azimuth
 from sim_core.guidance import tool_face_gravity, tool_face_magnetic
+from sim_core.supervisor import DRILLING_MODES
 from sim_core.telemetry import Frame
 
-DRILLING = ("VERTICAL_DRILLING", "DIRECTIONAL_DRILLING")
 _BEND_BODY = np.array([0.0, 0.0, -1.0])  # bit direction R·Ry(α)·x bends towards body −z
 
 
@@ -76,9 +76,9 @@ def alarms(
             add("alarm", "aborted", f"operation aborted: {frame.reason}")
         if safety_reason:
             add("alarm", "safety", f"safety sequence: {safety_reason.removeprefix('safety: ')}")
-        if frame.mode in DRILLING and frame.wob_n > op.wob_limit_n:
+        if frame.mode in DRILLING_MODES and frame.wob_n > op.wob_limit_n:
             add("alarm", "wob_limit", f"WOB {frame.wob_n:.0f} N > limit {op.wob_limit_n:.0f} N")
-        if frame.mode in DRILLING and abs(frame.td_torque_nm) > op.torque_limit_nm:
+        if frame.mode in DRILLING_MODES and abs(frame.td_torque_nm) > op.torque_limit_nm:
             add(
                 "alarm",
                 "torque_limit",

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import copy
 import importlib
 import json
 import logging
@@ -408,15 +407,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
 
     async def snapshot():
         """The run so far as a RunResult, taken on the session thread (consistent)."""
-
-        def take(twin):
-            d = importlib.import_module("sim_core.deliverables")
-            _, frames, _ = session.frames_since(-1.0, 10**9)
-            result = d.result_from_frames(twin, frames, session.run_wall_s)
-            result.survey = copy.deepcopy(result.survey)
-            return result
-
-        return await session.acall("call", fn=take, timeout=30.0)
+        return await session.acall("result", timeout=30.0)
 
     def filename(ext: str) -> str:
         return f"{session.sc.name}-run{session.run_id}-{ext}"
@@ -452,7 +443,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        if not res.data.rows:
+        if not res.data.frames:
             return _reply(session, ActionResult(False, 409, "report: the run has no frames yet"))
 
         def render() -> str:

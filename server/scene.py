@@ -5,9 +5,11 @@ the reference path, the true and estimated well paths growing live, the target s
 as a body (drill pipe, stabiliser, bent housing at the current bent angle, bit) posed at the true
 and at the estimated state, and the bit frame.
 
-The session thread calls `new_run(twin)` and `update(frames, twin, status)`; only it writes the
-scene handles. Growing paths are split into frozen chunks plus a short tail that is the only part
-rewritten, so an update sends a few kilobytes, never a whole history. Plots keep a rolling window.
+The session thread calls `new_run(info)` and `update(frames, record, status)`; only it writes
+the scene handles. The scene reads the run's information, its Frames and the recorder's record
+(a recording drives it the same way as a live twin). Growing paths are split into frozen
+chunks plus a short tail that is the only part rewritten, so an update sends a few kilobytes,
+never a whole history. Plots keep a rolling window.
 GUI callbacks run on viser's worker threads: they only submit actions to the session.
 """
 
@@ -25,8 +27,8 @@ from viser import uplot
 
 from server.resources import bundled_scenarios
 from sim_core.frames import rot_i_body, rot_y
+from sim_core.record import RunInfo, RunRecorder
 from sim_core.supervisor import Mode
-from sim_core.twin import Twin
 from sim_core.units import INCH_M, m_s_to_cm_min
 
 BIT_RADIUS_M = 0.75 * INCH_M  # 1.5 in bit (SPEC §12)
@@ -222,10 +224,11 @@ class Scene:
         }
         self._last_plot = 0.0
         self._last_status = 0.0
+        self.alpha_rad = 0.0
         self._build_gui()
 
     # ------------------------------------------------------------------ static geometry
-    def new_run(self, twin: Twin) -> None:
+    def new_run(self, info: RunInfo) -> None:
         sc = self.server.scene
         for h in self.static:
             h.remove()
@@ -234,8 +237,8 @@ class Scene:
         self.est_path.clear()
         for b in self._buf.values():
             b.clear()
-        targets = twin.targets_i
-        pilot = twin.sc.operation.pilot_depth_m
+        targets = info.targets_i
+        pilot = info.scenario.operation.pilot_depth_m
         lo = np.minimum(targets.min(axis=0), 0.0) - 0.08
         hi = np.maximum(targets.max(axis=0), 0.0) + 0.08
         lo[2], hi[2] = 0.0, float(targets[:, 2].max()) + 0.1
@@ -289,7 +292,7 @@ class Scene:
                 position=(0.0, 0.0, pilot / 2),
             )
         )
-        ref = thin(np.asarray(twin.path.points_i, dtype=float), 400)
+        ref = thin(np.asarray(info.path.points_i, dtype=float), 400)
         ref = np.vstack([[0.0, 0.0, 0.0], ref])
         self.static.append(
             sc.add_line_segments(
@@ -318,38 +321,43 @@ class Scene:
                     font_screen_scale=1.2,
                 )
             )
-        bha = twin.sc.bha
-        self.bha_true.build(bha.l1_m, bha.l2_m, twin.params.alpha_rad)
-        self.bha_est.build(bha.l1_m, bha.l2_m, twin.params.alpha_rad)
-        x0 = np.array([0.0, 0.0, -twin.sc.rig.start_height_m])
+        bha = info.scenario.bha
+        self.alpha_rad = info.bent_angle_rad
+        self.bha_true.build(bha.l1_m, bha.l2_m, info.bent_angle_rad)
+        self.bha_est.build(bha.l1_m, bha.l2_m, info.bent_angle_rad)
+        x0 = np.array([0.0, 0.0, -info.scenario.rig.start_height_m])
         self.bha_true.pose(x0, 0.0, 0.0, 0.0)
         self.bha_est.pose(x0, 0.0, 0.0, 0.0)
         cam = self.server.initial_camera
         cam.look_at = (float(centre[0]), float(centre[1]), 0.45 * float(hi[2]))
         cam.position = (float(centre[0]) - 0.5, float(centre[1]) + 0.65, -0.12)
         cam.up = (0.0, 0.0, -1.0)
-        self._refresh_controls(twin)
+        self._refresh_controls(info)
 
-    def new_bent_angle(self, twin: Twin) -> None:
-        self.bha_true.set_bent_angle(twin.params.alpha_rad)
-        self.bha_est.set_bent_angle(twin.params.alpha_rad)
+    def new_bent_angle(self, alpha_rad: float) -> None:
+        """Another bent sub fitted (α in rad)."""
+        self.alpha_rad = alpha_rad
+        self.bha_true.set_bent_angle(alpha_rad)
+        self.bha_est.set_bent_angle(alpha_rad)
 
     # ------------------------------------------------------------------ per iteration
-    def update(self, frames: list, twin: Twin, status: dict) -> None:
+    def update(self, frames: list, record: RunRecorder, status: dict) -> None:
+        """Draw the new Frames; `record` is the run so far (its last Frame and transitions)."""
         now = time.perf_counter()
         b = self._buf
         for f in frames:
             self.est_path.add(f.est_pos_i)
             if f.truth is not None:
-                tr = f.truth
-                self.true_path.add(np.array([tr["x_m"], tr["y_m"], tr["z_m"]]))
+                self.true_path.add(f.truth.pos_i)
             b["t"].append(f.t_s)
             b["wob"].append(f.wob_n)
             b["rop"].append(m_s_to_cm_min(f.est_rop_m_s))
             b["hm"].append(f.hm_pos_m * 100.0)  # cm
             b["tdc"].append(f.cmd_td_rpm)
             b["td"].append(f.td_rpm)
-        f = frames[-1] if frames else twin.last_frame
+        f = frames[-1] if frames else record.last
+        if f is not None and f.bent_angle_rad != self.alpha_rad:
+            self.new_bent_angle(f.bent_angle_rad)
         with self.server.atomic():
             self.true_path.flush()
             self.est_path.flush()
@@ -359,22 +367,17 @@ class Scene:
                 self.bit_frame.position = np.asarray(f.est_pos_i, dtype=float)
                 self.bit_frame.wxyz = _wxyz(rot_i_body(float(e[0]), float(e[1]), float(e[2])))
                 if f.truth is not None:
-                    tr = f.truth
-                    self.bha_true.pose(
-                        np.array([tr["x_m"], tr["y_m"], tr["z_m"]]),
-                        tr["phi"],
-                        tr["theta"],
-                        tr["psi"],
-                    )
+                    e = f.truth.euler
+                    self.bha_true.pose(f.truth.pos_i, float(e[0]), float(e[1]), float(e[2]))
                 if f.aim_pos_i is not None:
                     self.ref_point.position = np.asarray(f.aim_pos_i, dtype=float)
                 self.ref_point.visible = f.aim_pos_i is not None
             if now - self._last_status >= STATUS_PERIOD_S:
                 self._last_status = now
-                self._show_status(f, twin, status)
+                self._show_status(f, record, status)
             if now - self._last_plot >= PLOT_PERIOD_S and len(b["t"]) >= 2:
                 self._last_plot = now
-                self._plot(twin)
+                self._plot(record)
         self.server.flush()
 
     # ------------------------------------------------------------------ GUI
@@ -440,14 +443,14 @@ class Scene:
         self.md_transitions = gui.add_markdown("")
         self._wire_callbacks()
 
-    def _refresh_controls(self, twin: Twin) -> None:
+    def _refresh_controls(self, info: RunInfo) -> None:
         from server.app import controllers_available
         from sim_core.planning import PATH_BUILDERS
 
-        sc = twin.sc
+        sc = info.scenario
         angles = [f"{a:g}" for a in sc.bha.bent_angles_available_deg]
         self.d_bent.options = angles
-        now = f"{math.degrees(twin.params.alpha_rad):g}"
+        now = f"{math.degrees(info.bent_angle_rad):g}"
         self.d_bent.value = now if now in angles else angles[0]
         self.d_ctrl.options = controllers_available()
         self.d_ctrl.value = sc.controller.kind
@@ -542,7 +545,7 @@ class Scene:
                 return
             report(event, "Scenario", s.rebuild(scenario=sc, what=f"scenario {sc.name}"))
 
-    def _show_status(self, f, twin: Twin, status: dict) -> None:
+    def _show_status(self, f, record: RunRecorder, status: dict) -> None:
         if int(self.s_speed.value) != int(status["speed"]):
             self.s_speed.value = int(status["speed"])
         if f is None:
@@ -561,13 +564,13 @@ class Scene:
         )
         rows = [
             f"| {tr.t_s:.1f} | {tr.to_mode.replace('_', ' ').lower()} | {tr.reason} |"
-            for tr in twin.supervisor.transitions[-6:][::-1]
+            for tr in record.transitions[-6:][::-1]
         ]
         self.md_transitions.content = "| t (s) | state | reason |\n|---|---|---|\n" + "\n".join(
             rows
         )
 
-    def _plot(self, twin: Twin) -> None:
+    def _plot(self, record: RunRecorder) -> None:
         b = self._buf
         n = len(b["t"])
         idx = np.linspace(0, n - 1, min(n, PLOT_POINTS)).round().astype(int)
@@ -582,9 +585,9 @@ class Scene:
         self.p_hm.data = (t, col("hm"))
         self.p_td.data = (t, col("tdc"), col("td"))
         xs, ys = [0.0], [0]
-        for tr in twin.supervisor.transitions:
+        for tr in record.transitions:
             xs += [tr.t_s, tr.t_s]
             ys += [ys[-1], MODES.index(tr.to_mode)]
-        xs.append(float(twin.t))
+        xs.append(float(record.t_end_s))
         ys.append(ys[-1])
         self.p_modes.data = (np.array(xs), np.array(ys, dtype=float))

@@ -1,13 +1,15 @@
-"""The wire schema: pydantic models generated from the core's dataclasses, and the converters.
+"""The wire schema: pydantic models generated from the core's record types, and the converters.
 
-The Frame (sim_core.telemetry) and the per-target guidance (sim_core.guidance.TargetGuidance) are
-the source of truth. Their wire models are built from the dataclass fields at import time, with
-each field's description taken from its comment in the dataclass source, so the JSON Schema the
-rig-floor page and a connected rig read can never drift from the code (a field of a type this
-module does not know fails at import, and a test checks every field is on the wire).
+The Frame (sim_core.telemetry) and the records it carries (TruthRecord, TargetGuidance,
+Transition, SurveyRecord, TargetPassed) are the source of truth. Their wire models are generated
+from the dataclasses' type hints at import time, each field's description taken from its
+definition (`telemetry.doc`) or, for the core's plain dataclasses, from its comment in the
+source. So the JSON Schema the rig-floor page and a connected rig read can never drift from the
+code: a field of a type this module does not know fails at import.
 
-Wire rules: numpy arrays become lists, numpy scalars become Python numbers, non-finite floats
-(nan, inf) become null. Positions in {I} (x north, y east, z down, m), angles in rad, SI units.
+Wire rules: numpy arrays and tuples become lists, numpy scalars become Python numbers,
+non-finite floats (nan, inf) become null. Positions in {I} (x north, y east, z down, m), angles
+in rad, SI units. The supervisor's mode groups are served with the schemas (`MODE_GROUPS`).
 """
 
 from __future__ import annotations
@@ -17,19 +19,30 @@ import inspect
 import io
 import math
 import tokenize
+import types
+import typing
 from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from sim_core.guidance import TargetGuidance
+from sim_core.supervisor import DRILLING_MODES, END_MODES, HOISTING_MODES, Mode
 from sim_core.telemetry import Frame
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 # A float that may be null on the wire (nan / inf in the core).
 WireFloat = Annotated[float | None, Field(description="null when not finite (nan or inf)")]
 WireVector = list[WireFloat]
+
+#: The supervisor's modes and their groups, defined once in sim_core.supervisor.
+MODE_GROUPS: dict[str, list[str]] = {
+    "all": [m.value for m in Mode],
+    "drilling": [m.value for m in DRILLING_MODES],
+    "hoisting": [m.value for m in HOISTING_MODES],
+    "end": [m.value for m in END_MODES],
+}
 
 
 def _field_comments(cls: type) -> dict[str, str]:
@@ -39,213 +52,149 @@ def _field_comments(cls: type) -> dict[str, str]:
     except (OSError, TypeError):  # pragma: no cover - source not shipped
         return {}
     out: dict[str, str] = {}
-    pending: str | None = None
     line_of_name: dict[int, str] = {}
     for tok in tokenize.generate_tokens(io.StringIO(src).readline):
         if tok.type == tokenize.NAME and tok.start[1] == 4 and tok.start[0] not in line_of_name:
-            pending = tok.string
-            line_of_name[tok.start[0]] = pending
+            line_of_name[tok.start[0]] = tok.string
         elif tok.type == tokenize.COMMENT and tok.start[0] in line_of_name:
             out[line_of_name[tok.start[0]]] = tok.string.lstrip("# ").strip()
     return out
 
 
-# dataclass annotation (a string: the core uses `from __future__ import annotations`) → wire type
-_KINDS: dict[str, tuple[str, Any]] = {
-    "float": ("float", WireFloat),
-    "float | None": ("float", WireFloat),
-    "int": ("int", int),
-    "str": ("str", str),
-    "bool": ("bool", bool),
-    "np.ndarray": ("vector", WireVector),
-    "np.ndarray | None": ("vector", WireVector | None),
-    "tuple[float, float, float]": ("vector", WireVector),
-    "dict | None": ("dict", dict[str, WireFloat | int | str] | None),
-    "str | None": ("str?", str | None),
-    "int | None": ("int?", int | None),
-    "bool | None": ("bool?", bool | None),
-}
-UNMAPPED: list[str] = []  # fields sent as plain JSON because their type is not mapped (a test
-# keeps this empty; the service still runs when the core grows a field of a new type)
-
-
-def _plan(cls: type, overrides: dict[str, tuple[str, Any]]) -> list[tuple[str, str, Any, Any]]:
-    """(name, kind, wire type, default) for each dataclass field; unknown types fail here."""
-    plan = []
+def field_docs(cls: type) -> dict[str, str]:
+    """Each field's description: its `doc` metadata, else its source comment."""
+    notes = _field_comments(cls)
     for f in dataclasses.fields(cls):
-        if f.name in overrides:
-            kind, typ = overrides[f.name]
-        elif f.type == "list" and f.name.startswith("guidance") and "list" in overrides:
-            kind, typ = overrides["list"]  # the core types guidance lists as a bare `list`
-        elif f.type in _KINDS:
-            kind, typ = _KINDS[f.type]
+        if "doc" in f.metadata:
+            notes[f.name] = f.metadata["doc"]
+    return notes
+
+
+_MODELS: dict[type, type[BaseModel]] = {}
+
+
+def _wire_type(tp: Any, where: str) -> Any:
+    """The wire type of a core type hint; an unknown type fails (naming the field)."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is float:
+        return WireFloat
+    if tp in (int, str, bool):
+        return tp
+    if tp is np.ndarray:
+        return WireVector
+    if origin in (typing.Union, types.UnionType):
+        inner = [a for a in args if a is not type(None)]
+        if len(inner) == 1 and len(args) == 2:
+            return _wire_type(inner[0], where) | None
+    if origin is list and len(args) == 1:
+        return list[_wire_type(args[0], where)]
+    if origin is tuple and args and all(a is float for a in args if a is not Ellipsis):
+        return WireVector
+    if dataclasses.is_dataclass(tp):
+        return wire_model(tp)
+    raise TypeError(f"{where}: no wire type for {tp!r}")
+
+
+def wire_model(cls: type) -> type[BaseModel]:
+    """The pydantic wire model of a core dataclass (built once, nested records included)."""
+    if cls in _MODELS:
+        return _MODELS[cls]
+    hints = typing.get_type_hints(cls)
+    notes = field_docs(cls)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        typ = _wire_type(hints[f.name], f"{cls.__name__}.{f.name}")
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            default = f.default_factory()  # type: ignore[misc]
         else:
-            UNMAPPED.append(f"{cls.__name__}.{f.name}: {f.type}")
-            kind, typ = "any", Any
-        default = ... if f.default is dataclasses.MISSING else f.default
-        if f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-            default = None if f.name == "truth" else []
-        plan.append((f.name, kind, typ, default))
-    return plan
-
-
-# Units and meaning of the Frame fields whose dataclass line carries no comment.
-_FRAME_NOTES = {
-    "t_s": "simulated time since the run started, s",
-    "mode": "supervisor mode (drilling state machine, SPEC §5)",
-    "phase": "'vertical' (pilot hole) or 'directional'",
-    "reason": "why the supervisor entered the current mode",
-    "hm_pos_m": "hoisting-motor position (encoder), m, down positive",
-    "hm_rpm": "hoisting-motor speed, RPM",
-    "td_rpm": "top-drive speed, RPM",
-    "td_angle_rad": "top-drive angle, rad (not wrapped)",
-    "td_torque_nm": "top-drive torque, N·m",
-    "wob_n": "weight on bit from the load cell, N",
-    "imu_phi": "IMU roll φ in {Ic}, rad",
-    "imu_theta": "IMU pitch θ in {Ic}, rad",
-    "imu_psi": "IMU yaw ψ in {Ic}, rad",
-    "est_pos_i": "estimated bit position in {I} (north, east, down), m",
-    "est_inc_rad": "hole inclination from vertical, rad",
-    "est_az_rad": "hole azimuth from north, clockwise, rad",
-    "est_md_m": "measured depth of the hole bottom, m",
-    "est_bit_md_m": "measured depth of the bit now (off bottom: above the hole bottom), m",
-    "est_rop_m_s": "rate of penetration, m/s",
-    "est_bias": "estimated accelerometer bias states",
-    "on_bottom": "the bit is on bottom (WOB above the on-bottom threshold)",
-    "cmd_td_rpm": "top-drive speed command, RPM",
-    "cmd_hm_rpm": "hoisting-motor speed command, RPM",
-    "cmd_motor_on": "downhole motor commanded on",
-    "slide_fraction": "share of the rotate/slide cycle spent sliding, 0 to 1",
-    "sliding": "sliding (top drive holds the tool face) rather than rotating",
-    "dls_required_rad_m": "build the directional controller asks for, rad/m",
-    "solve_time_s": "controller solve time, s",
-    "ctrl_status": "controller status text",
-    "fallback": "the controller fell back to the directional PID this tick",
-    "phi_ref": "tool-face (roll) reference φ_r, rad, unwrapped near φ",
-    "ref_pos_i": "reference point on the path in {I}, m",
-    "aim_pos_i": "point the controller aims at in {I}, m",
-    "cross_track_m": "distance from the bit to the reference path, m",
-    "next_target": "index of the next target not yet passed",
-    "guidance": "guidance to every target from the estimate (SPEC §9)",
-    "guidance_truth": "the same guidance from the simulated truth",
-    "guidance_survey": "the same guidance from the last survey station projected to the bit",
-    "survey_stage": "stage of the SURVEY mode, null outside it",
-    "survey_count": "definitive survey stations so far",
-    "truth": "simulated truth (x_m, y_m, z_m, φ, θ, ψ, wob_n, rop_m_s, …); null for a real rig",
-}
-
-
-def _model(cls: type, plan, doc: str, extra_notes: dict[str, str] | None = None) -> type[BaseModel]:
-    notes = {**(extra_notes or {}), **_field_comments(cls)}
-    fields = {}
-    for name, _kind, typ, default in plan:
-        desc = notes.get(name)
-        fields[name] = (typ, Field(default, description=desc) if desc else default)
+            default = ...
+        desc = notes.get(f.name)
+        fields[f.name] = (typ, Field(default, description=desc) if desc else default)
+    doc = inspect.getdoc(cls) or cls.__name__
     model = create_model(cls.__name__ + "Wire", __doc__=doc, **fields)
     model.model_config = ConfigDict(extra="forbid")
     model.model_rebuild(force=True)
+    _MODELS[cls] = model
     return model
 
 
-_GUIDANCE_PLAN = _plan(TargetGuidance, {})
-TargetGuidanceWire = _model(
-    TargetGuidance,
-    _GUIDANCE_PLAN,
-    "Guidance to one target (SPEC §9): DLS required against the BHA's, distance, direction.",
-)
-_FRAME_PLAN = _plan(Frame, {"list": ("guidance", list[TargetGuidanceWire])})
-FrameWire = _model(
-    Frame,
-    _FRAME_PLAN,
+TargetGuidanceWire = wire_model(TargetGuidance)
+FrameWire = wire_model(Frame)
+FrameWire.__doc__ = (
     "One tick of the twin: measurements, estimate, supervisor mode and reason, command, "
-    "reference, guidance, and the simulated truth (null for a connected rig).",
-    _FRAME_NOTES,
+    "reference, guidance, the simulated truth (null for a connected rig) and the tick's events."
 )
 
 
 # ----------------------------------------------------------------------------- converters
-def _num(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
-def _vec(v) -> list[float | None] | None:
-    if v is None:
-        return None
-    a = np.asarray(v, dtype=float).ravel()
-    if np.all(np.isfinite(a)):
-        return a.tolist()
-    return [x if math.isfinite(x) else None for x in a.tolist()]
-
-
-def _plain(v):
-    if isinstance(v, (np.integer, int)) and not isinstance(v, bool):
-        return int(v)
-    if isinstance(v, (np.bool_, bool)):
-        return bool(v)
-    if isinstance(v, str):
-        return v
-    return _num(v)
-
-
-def _convert(obj, plan) -> dict:
-    out = {}
-    for name, kind, _typ, _default in plan:
-        v = getattr(obj, name)
-        if kind == "float":
-            out[name] = None if v is None else _num(v)
-        elif kind == "vector":
-            out[name] = _vec(v)
-        elif kind == "int":
-            out[name] = int(v)
-        elif kind == "bool":
-            out[name] = bool(v)
-        elif kind == "str":
-            out[name] = str(v)
-        elif kind == "dict":
-            out[name] = None if v is None else {k: _plain(x) for k, x in v.items()}
-        elif kind == "guidance":
-            out[name] = [guidance_to_wire(g) for g in v]
-        elif v is None:
-            out[name] = None
-        elif kind == "str?":
-            out[name] = str(v)
-        elif kind == "int?":
-            out[name] = int(v)
-        elif kind == "bool?":
-            out[name] = bool(v)
-        else:
-            out[name] = jsonable(v)
-    return out
-
-
 def jsonable(v):
     """Plain JSON from numpy values, dataclasses, nan and inf (nan/inf → null)."""
-    if dataclasses.is_dataclass(v) and not isinstance(v, type):
-        return {f.name: jsonable(getattr(v, f.name)) for f in dataclasses.fields(v)}
-    if isinstance(v, dict):
-        return {str(k): jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return jsonable(v.tolist())
+    if isinstance(v, float):  # the common case first (numpy's float64 too)
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, str):
+        return str(v)
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
     if isinstance(v, (int, np.integer)):
         return int(v)
-    if isinstance(v, (float, np.floating)):
+    if isinstance(v, np.floating):
         return float(v) if math.isfinite(v) else None
+    if isinstance(v, np.ndarray):
+        return jsonable(v.tolist())
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return {f.name: jsonable(getattr(v, f.name)) for f in dataclasses.fields(v)}
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items()}
     return v
 
 
 def guidance_to_wire(g: TargetGuidance) -> dict:
     """TargetGuidance → JSON-ready dict (matches TargetGuidanceWire)."""
-    return _convert(g, _GUIDANCE_PLAN)
+    return jsonable(g)
 
 
 def frame_to_wire(frame: Frame) -> dict:
-    """Frame → JSON-ready dict (matches FrameWire); fast enough for every published frame."""
-    return _convert(frame, _FRAME_PLAN)
+    """Frame → JSON-ready dict (matches FrameWire)."""
+    return jsonable(frame)
+
+
+def frame_from_wire(data: dict) -> Frame:
+    """A Frame from its wire form (a recording, a socket): vectors back to numpy arrays,
+    nested records back to their types; null floats back to nan."""
+    return _from_wire(Frame, data)
+
+
+def _from_wire(cls: type, data: dict):
+    hints = typing.get_type_hints(cls)
+    kw = {}
+    for f in dataclasses.fields(cls):
+        if f.name in data:
+            kw[f.name] = _value_from_wire(hints[f.name], data[f.name])
+    return cls(**kw)
+
+
+def _value_from_wire(tp: Any, v: Any):
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if v is None:
+            return None
+        tp = next(a for a in args if a is not type(None))
+        origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is float:
+        return math.nan if v is None else float(v)
+    if tp is np.ndarray:
+        return np.array([math.nan if x is None else x for x in v], dtype=float)
+    if origin is tuple:
+        return tuple(math.nan if x is None else float(x) for x in v)
+    if origin is list:
+        return [_value_from_wire(args[0], x) for x in v]
+    if dataclasses.is_dataclass(tp):
+        return _from_wire(tp, v)
+    return v
 
 
 # ----------------------------------------------------------------------------- live state
@@ -371,9 +320,10 @@ class ActionReply(BaseModel):
 
 
 def json_schemas() -> dict:
-    """The JSON Schemas of the wire types (served at /api/schema)."""
+    """The JSON Schemas of the wire types (served at /api/schema) and the mode groups."""
     return {
         "version": SCHEMA_VERSION,
+        "modes": MODE_GROUPS,
         "frame": FrameWire.model_json_schema(),
         "guidance": TargetGuidanceWire.model_json_schema(),
         "live_state": LiveState.model_json_schema(),

@@ -2,8 +2,12 @@
 
 Only the session thread touches the twin. Everything else (REST handlers, Viser GUI callbacks)
 submits an action and gets a Future back; the thread drains the actions between ticks, so an
-action always sees a consistent twin. Anything a request can get wrong is answered with an
-ActionResult carrying an HTTP status and a message; nothing a request sends can stop the thread.
+action always sees a consistent twin. Apart from stepping it and the rig-floor actions, the
+session reads only what the run emits: its Frames (into a `RunRecorder`, which builds the
+paths, transitions, survey and summary) and its `RunInfo`; the read-outs other threads call
+(`status`, `health`) return values the session thread published. Anything a request can get
+wrong is answered with an ActionResult carrying an HTTP status and a message; nothing a request
+sends can stop the thread.
 
 Pacing: each loop iteration (1/feed_hz s) adds wall time × speed to a debt of simulated time and
 steps ticks while the debt covers one, within a CPU budget per iteration. What the budget cannot
@@ -39,13 +43,16 @@ import numpy as np
 from server import alarms as alarm_rules
 from server.schema import SCHEMA_VERSION, frame_to_wire, guidance_to_wire, jsonable
 from sim_core.config import Scenario, ScenarioError, scenario_from_dict
+from sim_core.planning import dls_for_bent_angle
+from sim_core.playback import ActionRefused, FramePlayer
+from sim_core.record import RunRecorder, RunResult
+from sim_core.supervisor import DRILLING_MODES, Mode
 from sim_core.telemetry import Frame
 from sim_core.twin import Twin
 
 log = logging.getLogger("drilltwin.session")
 
 SPEED_MIN, SPEED_MAX = 1.0, 200.0
-DRILLING = ("VERTICAL_DRILLING", "DIRECTIONAL_DRILLING")
 HISTORY_CAP = 200_000  # frames kept for GET /api/frames (a whole S3 run is ~7,800)
 RECENT_TRANSITIONS = 8
 
@@ -148,7 +155,10 @@ class Session:
         autostart: bool = True,
         loop_hold_s: float = 3.0,
         step_budget: float = 0.75,
+        runner: Twin | FramePlayer | None = None,
     ):
+        """`runner`: what the session steps — by default a Twin of `scenario`; a FramePlayer
+        plays a recorded run through the same display."""
         if not SPEED_MIN <= speed <= SPEED_MAX:
             raise ValueError(f"speed: {speed} is outside {SPEED_MIN:.0f} to {SPEED_MAX:.0f}")
         self.sc = scenario
@@ -161,7 +171,7 @@ class Session:
         self.hub = FeedHub()
         self.scene = None  # set by attach_scene; called from the session thread only
         self.scene_errors = 0
-        self.twin = Twin(scenario)
+        self.twin: Twin | FramePlayer = Twin(scenario) if runner is None else runner
         self.run_id = 0
         self.state = "running" if autostart else "idle"
         self.error: str | None = None
@@ -174,6 +184,7 @@ class Session:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._hist_lock = threading.Lock()
+        self._status: dict = {}
         self._new_run_state()
         self._publish()
 
@@ -182,9 +193,8 @@ class Session:
         with self._hist_lock:
             self._frames: list[Frame] = []
             self._times: list[float] = []
-        self._true_path: list[tuple[float, float, float]] = []
-        self._est_path: list[tuple[float, float, float]] = []
-        self._n_trans = 0
+        self.record = RunRecorder(self.twin.info)
+        self._alpha_rad = self.twin.info.bent_angle_rad
         self._safety_reason: str | None = None
         self._jam_pending = False
         self._debt = 0.0
@@ -197,9 +207,10 @@ class Session:
         self._pending_frames: list[Frame] = []
 
     def attach_scene(self, scene) -> None:
-        """A 3-D scene with `new_run(twin)` and `update(frames, twin, status)`; thread-driven."""
+        """A 3-D scene with `new_run(info)`, `update(frames, record, status)` and
+        `new_bent_angle(alpha_rad)`; called from the session thread only."""
         self.scene = scene
-        self._scene_call("new_run", self.twin)
+        self._scene_call("new_run", self.twin.info)
 
     # ------------------------------------------------------------------ thread lifecycle
     def start(self) -> None:
@@ -298,7 +309,7 @@ class Session:
             if frames or dirty or time.time() - self._last_pub_wall > 1.0:
                 self._publish()
             if frames or dirty:
-                self._scene_call("update", frames, self.twin, self.latest["status"])
+                self._scene_call("update", frames, self.record, self.latest["status"])
             wait = period - (time.perf_counter() - now)
             if wait > 0:
                 self._wake.wait(wait)
@@ -306,7 +317,7 @@ class Session:
 
     def _advance(self, deadline: float) -> list[Frame]:
         twin = self.twin
-        dt = twin.sc.dt_s
+        dt = twin.info.dt_s
         out: list[Frame] = []
         try:
             while self._debt >= dt and not twin.done:
@@ -322,7 +333,8 @@ class Session:
             self._debt = 0.0
         if out:
             self._record(out)
-        if twin.done and self.state == "running":
+        done = bool(out) and (out[-1].terminated or out[-1].truncated)
+        if done and self.state == "running":
             self.state = "finished"
             self._debt = 0.0
             self._finished_at = time.perf_counter()
@@ -336,22 +348,17 @@ class Session:
             if len(self._frames) > HISTORY_CAP:
                 del self._frames[: HISTORY_CAP // 2]
                 del self._times[: HISTORY_CAP // 2]
+        self._alpha_rad = frames[-1].bent_angle_rad
         for f in frames:
-            p = f.est_pos_i
-            self._est_path.append((float(p[0]), float(p[1]), float(p[2])))
-            if f.truth is not None:
-                tr = f.truth
-                self._true_path.append((float(tr["x_m"]), float(tr["y_m"]), float(tr["z_m"])))
+            self.record.add(f)
+            for tr in f.transitions:
+                if tr.reason.startswith("safety:"):
+                    self._safety_reason = tr.reason
+                    self._jam_pending = False
+                elif tr.to_mode in DRILLING_MODES:
+                    self._safety_reason = None
         self._last_frame_wall = time.time()
-        trans = self.twin.supervisor.transitions
-        for tr in trans[self._n_trans :]:
-            if tr.reason.startswith("safety:"):
-                self._safety_reason = tr.reason
-                self._jam_pending = False
-            elif tr.to_mode in DRILLING:
-                self._safety_reason = None
-        self._n_trans = len(trans)
-        if self._jam_pending and frames[-1].mode not in DRILLING:
+        if self._jam_pending and frames[-1].mode not in DRILLING_MODES:
             self._jam_pending = False
 
     def _measure_speed(self, now: float) -> None:
@@ -361,7 +368,7 @@ class Session:
             self.achieved_speed = 0.0
             self.behind = False
             return
-        s.append((now, self.twin.t))
+        s.append((now, self.record.t_end_s))
         while len(s) > 2 and now - s[0][0] > 2.0:
             s.popleft()
         if len(s) >= 2 and s[-1][0] - s[0][0] > 0.5:
@@ -374,8 +381,15 @@ class Session:
     def _maybe_loop(self, now: float) -> bool:
         if self._finished_at is None or now - self._finished_at < self.loop_hold_s:
             return False
-        self._do_new_twin(self.sc, Twin(self.sc, seed=self.twin.seed + 1), start=True)
+        self._do_new_twin(self.sc, self._next_runner(self.record.info.seed + 1), start=True)
         return True
+
+    def _next_runner(self, seed: int) -> Twin | FramePlayer:
+        """A fresh run: a new Twin with `seed`, or the recording from its start."""
+        if isinstance(self.twin, FramePlayer):
+            self.twin.reset()
+            return self.twin
+        return Twin(self.sc, seed=seed)
 
     def _scene_call(self, name: str, *args) -> None:
         if self.scene is None:
@@ -406,6 +420,7 @@ class Session:
                 res = ActionResult(False, 500, f"{kind} failed: {type(exc).__name__}: {exc}")
             if res.ok:
                 dirty = True
+            self._status = self._status_now()  # the reply's status shows the action's effect
             if not fut.done():
                 fut.set_result(res)
 
@@ -413,7 +428,7 @@ class Session:
         if self.state in ("running", "paused"):
             return conflict(f"start: the run is already {self.state} (use pause, resume or reset)")
         if self.state in ("finished", "error"):
-            self._do_new_twin(self.sc, Twin(self.sc, seed=self.twin.seed), start=True)
+            self._do_new_twin(self.sc, self._next_runner(self.record.info.seed), start=True)
             return ok("started a new run")
         self.state = "running"
         return ok("started")
@@ -440,13 +455,16 @@ class Session:
         return ok(f"speed ×{speed:g}")
 
     def _do_jam(self) -> ActionResult:
-        f = self.twin.last_frame
-        if self.state != "running" or f is None or f.mode not in DRILLING or not f.on_bottom:
+        f = self.record.last
+        if self.state != "running" or f is None or f.mode not in DRILLING_MODES or not f.on_bottom:
             mode = "not started" if f is None else f.mode
             return conflict(
                 f"jam drilling: the bit is not drilling on bottom (mode {mode}, run {self.state})"
             )
-        self.twin.jam()
+        try:
+            self.twin.jam()
+        except ActionRefused as exc:
+            return conflict(str(exc))
         self._jam_pending = True
         return ok("jam drilling: downhole motor stalled")
 
@@ -454,14 +472,13 @@ class Session:
         """Whether a bent-angle change is allowed now, and why (session thread's view)."""
         if self.demo:
             return True, "demo switch: the bent angle may change at any time"
-        if self.state in ("idle", "finished", "error") or self.twin.last_frame is None:
+        last = self.record.last
+        if self.state in ("idle", "finished", "error") or last is None:
             return True, "the BHA is out of the hole"
-        kicked_off = any(
-            tr.to_mode == "DIRECTIONAL_DRILLING" for tr in self.twin.supervisor.transitions
-        )
+        kicked_off = any(tr.to_mode == Mode.DIRECTIONAL_DRILLING for tr in self.record.transitions)
         if not kicked_off:
             return True, "before kick-off"
-        mode = self.twin.supervisor.mode.value
+        mode = last.mode
         return False, (
             f"the BHA is in the hole after kick-off (mode {mode}); a bent sub can only be "
             "changed out of the hole or before kick-off (reset the run, or use the demo switch)"
@@ -478,11 +495,15 @@ class Session:
         allowed, why = self.bent_angle_allowed()
         if not allowed:
             return conflict(f"bent angle: {why}")
-        self.twin.set_bent_angle(match)
+        try:
+            self.twin.set_bent_angle(match)
+        except ActionRefused as exc:
+            return conflict(str(exc))
+        self._alpha_rad = math.radians(match)
         self.sc = self.sc.model_copy(
             update={"bha": self.sc.bha.model_copy(update={"bent_angle_deg": match})}
         )
-        self._scene_call("new_bent_angle", self.twin)
+        self._scene_call("new_bent_angle", math.radians(match))
         return ok(f"bent angle {match:g}° ({why})")
 
     def _do_swap(self, scenario: Scenario, twin: Twin, what: str, start: bool | None = None):
@@ -498,27 +519,32 @@ class Session:
         self.error = None
         self.state = "running" if start else "idle"
         self._new_run_state()
-        self._scene_call("new_run", twin)
+        self._scene_call("new_run", twin.info)
 
     def _do_summary(self) -> ActionResult:
-        tp = np.array(self._true_path) if self._true_path else np.zeros((0, 3))
-        ep = np.array(self._est_path) if self._est_path else np.zeros((0, 3))
-        summary = self.twin.summary(tp, ep, self._run_wall) if len(ep) else None
+        summary = self.record.summary(self._run_wall) if self.record.frames else None
         data = {"run_id": self.run_id, "state": self.state, "summary": jsonable(summary)}
         return ActionResult(True, 200, "summary", data)
+
+    def _do_result(self) -> ActionResult:
+        """The run so far as a RunResult whose record no later tick changes (for downloads)."""
+        rec = RunRecorder(self.record.info).extend(list(self.record.frames))
+        return ActionResult(
+            True, 200, "result", RunResult(rec.summary(self._run_wall), rec.info, rec)
+        )
 
     @property
     def run_wall_s(self) -> float:
         """Wall time this run has spent running, s."""
         return self._run_wall
 
-    def _do_call(self, fn: Callable[[Twin], Any]) -> ActionResult:
-        """Run `fn(twin)` on the session thread (for read-outs that need a consistent twin)."""
-        return ActionResult(True, 200, "done", fn(self.twin))
-
     # ------------------------------------------------------------------ read-outs (any thread)
     def status(self) -> dict:
-        twin = self.twin
+        """The run status the session thread last published (safe from any thread)."""
+        return dict(self._status)
+
+    def _status_now(self) -> dict:
+        info, bha = self.record.info, self.sc.bha
         allowed, why = self.bent_angle_allowed()
         return {
             "state": self.state,
@@ -526,13 +552,13 @@ class Session:
             "speed": self.speed,
             "achieved_speed": round(float(self.achieved_speed), 2),
             "behind": bool(self.behind),
-            "tick": int(twin.tick),
+            "tick": len(self.record.frames),
             "scenario": self.sc.name,
-            "seed": int(twin.seed),
+            "seed": int(info.seed),
             "controller": self.sc.controller.kind,
             "path_method": self.sc.path.method,
-            "bent_angle_deg": round(math.degrees(twin.params.alpha_rad), 6),
-            "bha_dls_deg_m": math.degrees(twin.params.dls_rad_m),
+            "bent_angle_deg": round(math.degrees(self._alpha_rad), 6),
+            "bha_dls_deg_m": math.degrees(dls_for_bent_angle(self._alpha_rad, bha.l1_m, bha.l2_m)),
             "bent_angles_available_deg": list(self.sc.bha.bent_angles_available_deg),
             "bent_angle_change_allowed": allowed,
             "bent_angle_reason": why,
@@ -542,18 +568,18 @@ class Session:
         }
 
     def _publish(self) -> None:
-        twin = self.twin
-        f = twin.last_frame
-        status = self.status()
-        trans = twin.supervisor.transitions[-RECENT_TRANSITIONS:]
+        rec = self.record
+        f = rec.last
+        self._status = status = self._status_now()
+        trans = rec.transitions[-RECENT_TRANSITIONS:]
         state = {
             "schema_version": SCHEMA_VERSION,
             "seq": self.seq + 1,
             "wall_time_s": self._last_frame_wall,
-            "t_s": float(twin.t),
-            "mode": twin.supervisor.mode.value,
-            "phase": twin.supervisor.phase,
-            "reason": twin.supervisor.reason,
+            "t_s": float(rec.t_end_s),
+            "mode": Mode.TAG_ROCK.value if f is None else f.mode,
+            "phase": "vertical" if f is None else f.phase,
+            "reason": "the run has not started" if f is None else f.reason,
             "status": status,
             "alarms": alarm_rules.alarms(
                 f,
@@ -606,8 +632,8 @@ class Session:
             "stepping": self.alive and self.state == "running",
             "thread_alive": self.alive,
             "state": self.state,
-            "t_s": float(self.twin.t),
-            "tick": int(self.twin.tick),
+            "t_s": float(self.latest.get("t_s", 0.0)),
+            "tick": int(self._status.get("tick", 0)),
             "seq": self.seq,
             "subscribers": len(self.hub.subscribers),
             "scene_errors": self.scene_errors,

@@ -2,13 +2,10 @@
 
 API (the CLI writes both; the service offers them for download):
 
-    survey_csv_text(run) -> str           run: a RunResult (from Twin.run()) or a live Twin
-    write_survey(run, path) -> Path
-    end_of_well_html(result, plot_dir=None) -> str   result: a RunResult
+    survey_csv_text(run) -> str           run: a RunResult (a finished run, a live session's
+    write_survey(run, path) -> Path                 run so far, a recording: all from Frames)
+    end_of_well_html(result, plot_dir=None) -> str
     write_report(result, path, plot_dir=None) -> Path
-    result_from_frames(twin, frames, wall_s=0.0) -> RunResult
-                                          for a live session that kept its Frames: builds the
-                                          RunResult the report needs (paths, rows, summary)
 
 Definitive survey (CSV, `survey.survey_csv_string`): '#' header lines (well-centre reference,
 magnetic declination, dip, total field, error model, units, the survey settings), then one row a
@@ -18,8 +15,7 @@ is the tie-in (MD 0, vertical, at the well centre); the last is the station proj
 the bit. Positions by minimum curvature. The stations are the qualified survey stations when
 the run took surveys (`operation.survey_interval_m`); when it did not, the file is built from
 the estimator's hole direction sampled every DEFAULT_SURVEY_INTERVAL_M of MD while drilling, and
-the header says so (`source`). A live Twin with surveys off has no history: only the tie-in and
-the projection to the bit.
+the header says so (`source`). A run with no Frames yet has only the tie-in.
 
 End-of-well report (one self-contained HTML file, plots inlined as PNG): outcome, scores and
 per-target misses, the guidance when the bit reached each target's depth, the plots (well path
@@ -40,61 +36,53 @@ from pathlib import Path
 import numpy as np
 
 from sim_core.config import DEFAULT_SURVEY_INTERVAL_M, Scenario
-from sim_core.frames import inclination_azimuth, tangent_from_inclination_azimuth
+from sim_core.frames import inclination_azimuth
+from sim_core.record import RunResult, hole_tangent_i
+from sim_core.supervisor import DRILLING_MODES
 from sim_core.survey import SurveyStation, survey_csv_string, survey_table
 from sim_core.survey_mode import SurveyLog, SurveyRecord
-from sim_core.twin import RunResult, Twin
-
-DRILLING_MODES = ("VERTICAL_DRILLING", "DIRECTIONAL_DRILLING")
+from sim_core.telemetry import Frame
 
 
 # ----------------------------------------------------------------------------- what a run holds
-def _parts(run: RunResult | Twin):
-    """(scenario, survey log, rows or None, final hole MD, final hole tangent {I})."""
-    if isinstance(run, Twin):
-        est = run.estimator.estimate()
-        t = run.hole_dir.unit
-        return run.sc, run.survey_log, None, est.md_m, t
-    rows = run.rows
-    if rows:
-        last = rows[-1]
-        t = tangent_from_inclination_azimuth(last["est_inc_rad"], last["est_az_rad"])
-        md = float(last["est_md_m"])
+def _parts(run: RunResult):
+    """(scenario, survey log, Frames, final hole MD, final hole tangent {I})."""
+    frames = run.frames
+    if frames:
+        t, md = hole_tangent_i(frames[-1]), float(frames[-1].est_md_m)
     else:
         t, md = np.array([0.0, 0.0, 1.0]), 0.0
-    return run.scenario, run.survey, rows, md, t
+    return run.scenario, run.survey, frames, md, t
 
 
-def _stations_from_rows(rows: list[dict], interval_m: float) -> list[SurveyStation]:
+def _stations_from_frames(frames: Sequence[Frame], interval_m: float) -> list[SurveyStation]:
     """The estimator's hole direction every `interval_m` of MD while drilling (surveys off)."""
     out: list[SurveyStation] = []
     nxt = interval_m
-    for r in rows:
-        if r["mode"] not in DRILLING_MODES:
+    for f in frames:
+        if f.mode not in DRILLING_MODES:
             continue
-        md = float(r["est_md_m"])
+        md = float(f.est_md_m)
         if md >= nxt:
-            out.append(
-                SurveyStation(md, float(r["est_inc_rad"]), float(r["est_az_rad"]), t_s=r["t_s"])
-            )
+            out.append(SurveyStation(md, float(f.est_inc_rad), float(f.est_az_rad), t_s=f.t_s))
             while nxt <= md:
                 nxt += interval_m
     return out
 
 
-def survey_stations(run: RunResult | Twin) -> tuple[list[SurveyStation], SurveyStation, str]:
+def survey_stations(run: RunResult) -> tuple[list[SurveyStation], SurveyStation, str]:
     """(stations from the tie-in on, the station projected to the bit, source description)."""
-    sc, log, rows, md, t = _parts(run)
+    sc, log, frames, md, t = _parts(run)
     log = log if log is not None else SurveyLog()
     if len(log):
         source = f"survey stations ({len(log)} qualified) taken in SURVEY mode"
         stations = log.stations()
-    elif rows:
+    elif frames:
         source = (
             "no survey stations (surveys off): the estimator's hole direction every "
             f"{DEFAULT_SURVEY_INTERVAL_M * 100:.1f} cm of MD while drilling"
         )
-        stations = [log.tie_in] + _stations_from_rows(rows, DEFAULT_SURVEY_INTERVAL_M)
+        stations = [log.tie_in] + _stations_from_frames(frames, DEFAULT_SURVEY_INTERVAL_M)
     else:
         source = "no survey stations (surveys off) and no history: tie-in and bit only"
         stations = [log.tie_in]
@@ -133,30 +121,18 @@ def _header(sc: Scenario | None, source: str, log: SurveyLog | None) -> dict:
     return h
 
 
-def survey_csv_text(run: RunResult | Twin) -> str:
+def survey_csv_text(run: RunResult) -> str:
     """The definitive survey of a run (or of a live twin so far) as CSV text."""
     stations, projected, source = survey_stations(run)
     sc, log, *_ = _parts(run)
     return survey_csv_string(stations, _header(sc, source, log), projected=projected)
 
 
-def write_survey(run: RunResult | Twin, path: str | Path) -> Path:
+def write_survey(run: RunResult, path: str | Path) -> Path:
     """Write `survey_csv_text(run)` to `path`."""
     path = Path(path)
     path.write_text(survey_csv_text(run))
     return path
-
-
-# ----------------------------------------------------------------------------- from live frames
-def result_from_frames(twin: Twin, frames: Sequence, wall_s: float = 0.0) -> RunResult:
-    """A RunResult from the Frames a live session recorded (for the report)."""
-    rows = [f.row() for f in frames]
-    est = np.array([f.est_pos_i for f in frames]) if frames else np.zeros((0, 3))
-    tru = [(f.truth["x_m"], f.truth["y_m"], f.truth["z_m"]) for f in frames if f.truth is not None]
-    tp = np.array(tru, dtype=float) if tru else np.zeros((0, 3))
-    return RunResult(
-        twin.summary(tp, est, wall_s), rows, twin.path, tp, est, twin.survey_log, twin.sc
-    )
 
 
 # ----------------------------------------------------------------------------- the report
@@ -187,7 +163,7 @@ def _path_plots(result: RunResult, plot_dir: Path | None = None) -> list[str]:
     buf = io.BytesIO()
     plot_path(result, buf, targets)
     out = [_img(base64.b64encode(buf.getvalue()).decode("ascii"), "well path: 3-D, plan, section")]
-    if result.rows:
+    if result.frames:
         buf = io.BytesIO()
         plot_drilling(result, buf)
         out.append(_img(base64.b64encode(buf.getvalue()).decode("ascii"), "drilling curves"))

@@ -16,8 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from sim_core.record import RunResult  # noqa: E402
 from sim_core.supervisor import Mode  # noqa: E402
-from sim_core.twin import RunResult  # noqa: E402
 from sim_core.units import m_s_to_cm_min  # noqa: E402
 
 MODE_ORDER = [m.value for m in Mode]
@@ -87,17 +87,18 @@ def plot_path(result: RunResult, path: Path, targets: np.ndarray) -> Path:
 
 
 def plot_drilling(result: RunResult, path: Path) -> Path:
-    rows = result.rows
-    t = np.array([r["t_s"] for r in rows])
+    frames = result.frames
+    t = np.array([f.t_s for f in frames])
 
     def col(k):
-        return np.array([r[k] for r in rows], dtype=float)
+        return np.array([getattr(f, k) for f in frames], dtype=float)
 
     fig, axes = plt.subplots(6, 1, figsize=(12, 14), sharex=True)
     axes[0].plot(t, col("wob_n"), lw=0.8)
     axes[0].set_ylabel("WOB (N)")
-    if "true_rop_m_s" in rows[0]:
-        axes[1].plot(t, m_s_to_cm_min(col("true_rop_m_s")), lw=0.8, label="true")
+    if frames[0].truth is not None:
+        true_rop = np.array([f.truth.rop_m_s for f in frames], dtype=float)
+        axes[1].plot(t, m_s_to_cm_min(true_rop), lw=0.8, label="true")
     axes[1].plot(t, m_s_to_cm_min(col("est_rop_m_s")), lw=0.8, label="estimated")
     axes[1].set_ylabel("ROP (cm/min)")
     axes[1].legend(fontsize=8)
@@ -109,7 +110,7 @@ def plot_drilling(result: RunResult, path: Path) -> Path:
     axes[3].legend(fontsize=8)
     axes[4].plot(t, col("cmd_td_rpm"), lw=0.6)
     axes[4].set_ylabel("TD command (RPM)")
-    modes = [r["mode"] for r in rows]
+    modes = [f.mode for f in frames]
     idx = np.array([MODE_ORDER.index(m) for m in modes])
     axes[5].step(t, idx, where="post")
     axes[5].set_yticks(range(len(MODE_ORDER)))

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from sim_core.config import Scenario
-from sim_core.twin import RunResult
+from sim_core.record import RunResult
+from sim_core.telemetry import frame_columns
 
 
 def _json_default(o):
@@ -28,15 +29,12 @@ def dump_json(obj, path: Path) -> None:
 
 
 def write_timeseries_csv(rows: list[dict], path: Path) -> None:
-    """Every Frame field, one row per tick."""
+    """Every Frame field, one row per tick (flattened by `telemetry.flatten`; the columns are
+    the union over the rows: event and guidance columns are empty where a tick has none)."""
     if not rows:
         path.write_text("")
         return
-    fields = list(rows[0].keys())
-    for r in rows:
-        for k in r:
-            if k not in fields:
-                fields.append(k)
+    fields = frame_columns(rows)
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields)
         w.writeheader()

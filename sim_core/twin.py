@@ -17,6 +17,7 @@ the guidance at once.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 
@@ -96,7 +97,9 @@ class Twin:
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int | None = None) -> None:
+        """Start the operation again (with another noise seed if given)."""
         self.seed = self.seed if seed is None else seed
+        self.info = dataclasses.replace(self.info, seed=self.seed)
         self.meas: Measurement = self.source.reset(self.seed)
         for part in (self.estimator, self.supervisor, self.navigation, self.steering):
             part.reset()

@@ -32,9 +32,9 @@ def test_thread_stops_cleanly_and_refuses_actions_after():
 def test_every_frame_field_is_on_the_wire():
     names = {f.name for f in dataclasses.fields(Frame)}
     assert names == set(schema.FrameWire.model_fields)
-    assert schema.UNMAPPED == []  # every field has a declared wire type
     props = schema.json_schemas()["frame"]["properties"]
-    assert props["wob_n"]["description"]  # descriptions come along
+    assert names == set(props)
+    assert all(props[n].get("description") for n in names)  # every field says what it is
 
 
 def test_non_finite_values_become_null_and_validate():

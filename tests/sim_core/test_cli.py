@@ -30,7 +30,7 @@ def test_run_writes_summary_timeseries_and_plots(tmp_path):
     assert s["finished"] and s["seed"] == 3
     assert "score" in r.stdout and "FINISHED" in r.stdout
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
-    for col in ("t_s", "mode", "wob_n", "est_x_m", "true_x_m", "cmd_td_rpm", "hm_pos_m"):
+    for col in ("t_s", "mode", "wob_n", "est_pos_i_x", "truth_pos_i_x", "cmd_td_rpm", "hm_pos_m"):
         assert col in header
     for png in ("path.png", "drilling.png"):
         assert (out / png).stat().st_size > 10_000

@@ -11,11 +11,11 @@ import pytest
 from sim_core.config import DEFAULT_SURVEY_INTERVAL_M, load_scenario
 from sim_core.deliverables import (
     end_of_well_html,
-    result_from_frames,
     survey_csv_text,
     write_report,
     write_survey,
 )
+from sim_core.record import RunRecorder
 from sim_core.report import write_outputs
 from sim_core.survey import read_survey_csv
 from sim_core.twin import Twin
@@ -73,7 +73,7 @@ def test_survey_csv_from_a_surveyed_run(tmp_path):
     assert [x["kind"] for x in rows[-2:]] == ["survey", "projected"]
     md = [x["md_m"] for x in rows]
     assert md == sorted(md)
-    assert rows[-1]["md_m"] == pytest.approx(r.rows[-1]["est_md_m"], abs=1e-6)
+    assert rows[-1]["md_m"] == pytest.approx(r.frames[-1].est_md_m, abs=1e-6)
     # positions are the survey log's minimum curvature
     pos = r.survey.positions_i()
     np.testing.assert_allclose(
@@ -95,20 +95,19 @@ def _t(row):
     return np.array([math.sin(i) * math.cos(a), math.sin(i) * math.sin(a), math.cos(i)])
 
 
-def test_survey_csv_from_a_live_twin_and_without_surveys(tmp_path):
+def test_survey_csv_from_a_run_so_far_and_without_surveys(tmp_path):
     twin = Twin(_scenario("s1-simple", None))
-    for _ in range(300):
-        twin.step()
-    header, rows = _parse(survey_csv_text(twin), tmp_path)
+    record = RunRecorder(twin.info)
+    header, rows = _parse(survey_csv_text(record.result()), tmp_path)
     assert "no history" in header["source"]
     assert [x["kind"] for x in rows] == ["survey", "projected"]
     # a run with surveys off: the estimator's hole direction every 2.5 cm of MD
-    r = result_from_frames(twin, [twin.step() for _ in range(1500)])
-    header, rows = _parse(survey_csv_text(r), tmp_path)
+    record.extend(twin.step() for _ in range(1800))
+    header, rows = _parse(survey_csv_text(record.result()), tmp_path)
     assert "estimator" in header["source"]
     gaps = np.diff([x["md_m"] for x in rows[:-1]])
     assert len(gaps) >= 2 and np.all(np.abs(gaps[1:] - DEFAULT_SURVEY_INTERVAL_M) < 2e-3)
-    path = write_survey(twin, tmp_path / "live.csv")
+    path = write_survey(record.result(), tmp_path / "live.csv")
     assert path.read_text().startswith("# well_centre_reference")
 
 

@@ -33,20 +33,15 @@ def with_surveys(name: str, **op):
 
 @cache
 def s3_clean_run():
-    """S3 noise-free with surveys every 2.5 cm; also keeps every 50th Frame."""
-    twin = Twin(with_surveys("s3-competition"))
-    frames = []
-    while not twin.done:
-        f = twin.step()
-        if twin.tick % 50 == 0:
-            frames.append(f)
-    return twin, frames
+    """S3 noise-free with surveys every 2.5 cm: the RunResult and every 50th Frame."""
+    result = Twin(with_surveys("s3-competition")).run()
+    return result, result.frames[49::50]
 
 
 def truth_at_md(twin_frames, md):
     rows = [f.truth for f in twin_frames]
-    mds = np.array([r["l_drilled_m"] for r in rows])
-    pos = np.array([[r["x_m"], r["y_m"], r["z_m"]] for r in rows])
+    mds = np.array([r.l_drilled_m for r in rows])
+    pos = np.array([r.pos_i for r in rows])
     u, idx = np.unique(mds, return_index=True)
     return np.array([np.interp(md, u, pos[idx, k]) for k in range(3)])
 
@@ -168,9 +163,9 @@ def test_ekf_position_update_moves_towards_the_measurement():
 
 # ----------------------------------------------------------------------------- closed loop
 def test_s3_stations_appear_at_the_interval_and_follow_the_truth():
-    twin, frames = s3_clean_run()
-    assert twin.supervisor.mode == Mode.FINISHED
-    log = twin.survey_log
+    result, frames = s3_clean_run()
+    assert result.summary["final_mode"] == Mode.FINISHED
+    log = result.survey
     assert all(r.qualified for r in log.records)
     md = np.array([s.md_m for s in log.stations()[1:]])
     gaps = np.diff(md)
@@ -187,23 +182,23 @@ def test_s3_stations_appear_at_the_interval_and_follow_the_truth():
         f"S3 clean: {len(md)} stations, position error median {np.median(err):.4f} m, max {max(err):.4f} m"
     )
     assert max(err) < 0.010
-    s = twin.summary(np.zeros((0, 3)), np.zeros((1, 3)), 1.0)
+    s = result.summary
     assert s["state_durations"]["SURVEY"] > 0
     assert s["survey"]["stations"] == len(md)
 
 
 def test_frames_carry_truth_and_survey_guidance():
-    twin, frames = s3_clean_run()
+    result, frames = s3_clean_run()
     late = [f for f in frames if f.survey_count > 5]
     assert late
     f = late[len(late) // 2]
-    n = len(twin.targets_i)
+    n = len(result.info.targets_i)
     assert len(f.guidance) == len(f.guidance_truth) == len(f.guidance_survey) == n
     # the rig's, the truth's and the survey's guidance agree on the far target to ~1 cm
     far = [g[-1].distance_3d_m for g in (f.guidance, f.guidance_truth, f.guidance_survey)]
     assert max(far) - min(far) < 0.015
     assert {fr.survey_stage for fr in frames} >= {None}
-    assert [e["target"] for e in twin.guidance_at_targets] == list(range(n))
+    assert [e["target"] for e in result.summary["guidance_at_targets"]] == list(range(n))
 
 
 @pytest.mark.slow
