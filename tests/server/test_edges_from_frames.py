@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 import viser
 
+from server.outputs.end_of_well import end_of_well_html
 from server.scene import Scene
 from server.session import Session
 from sim_core.config import scenario_from_dict
-from sim_core.deliverables import end_of_well_html, survey_csv_text
+from sim_core.deliverables import survey_csv_text
 from sim_core.playback import FramePlayer
 from sim_core.twin import Twin
 from tests.golden.record import ROOT
