@@ -145,7 +145,6 @@ class EKFEstimator:
     ):
         self.cfg = cfg
         self.store = as_store(params)
-        self.params = self.store.params
         self._version = self.store.version
         self.dt = dt
         self.with_bias = cfg.estimate_bias
@@ -154,10 +153,14 @@ class EKFEstimator:
         self.depth = DepthTracker(self.params.k_wc_n_m, on_bottom_wob_n)
         self.reset()
 
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (read from the twin's one store)."""
+        return self.store.params
+
     def _follow_store(self) -> None:
         """Another BHA in the store: rebuild the model functions, keep the estimate."""
         if self._version != self.store.version:
-            self.params = self.store.params
             self._version = self.store.version
             self._build()
 

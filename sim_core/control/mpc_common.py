@@ -285,7 +285,6 @@ class PredictiveController:
         self.simple = simple
         self.store = as_store(params)
         self.inner = DirectionalPID(sc, self.store, simple)
-        self.params = self.store.params
         self._version = self.store.version
         self.lo, self.hi = input_bounds(self.cfg, sc)
         self.c = min(self.cfg.control_horizon, self.cfg.prediction_horizon)
@@ -294,11 +293,15 @@ class PredictiveController:
         self.fail_pending_s: float | None = None
         self.reset()
 
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (read from the twin's one store)."""
+        return self.store.params
+
     # -- interface
     def _follow_store(self) -> None:
         """Rebuild the solver for new model parameters (a bent-sub change in the store)."""
         if self._version != self.store.version:
-            self.params = self.store.params
             self._version = self.store.version
             self._build()
             self.reset()

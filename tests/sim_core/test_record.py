@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 from sim_core.config import scenario_from_dict
 from sim_core.record import RunRecorder
 from sim_core.twin import Twin
@@ -47,4 +45,5 @@ def test_a_run_stopped_at_the_time_limit_is_truncated(scenario):
     assert not s["finished"] and s["truncated"] and not s["terminated"]
     assert s["end"] == "time limit"
     assert last.truncated and not last.terminated
-    assert math.isclose(s["sim_time_s"], 120.0, abs_tol=1e-6)
+    # the first tick at or past the limit ends it (the plant's clock sums 0.1 s steps)
+    assert 120.0 - 1e-6 <= s["sim_time_s"] <= 120.0 + data["dt_s"] + 1e-6

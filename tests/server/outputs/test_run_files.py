@@ -8,6 +8,7 @@ import json
 import pytest
 
 from server.outputs.run_files import write_outputs
+from sim_core.telemetry import frame_columns
 from tests.conftest import surveyed_run
 
 
@@ -33,7 +34,7 @@ def test_summary_and_timeseries_hold_the_run(tmp_path):
     with (tmp_path / "timeseries.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == len(r.rows)
-    assert list(rows[0]) == list(r.rows[0])
+    assert list(rows[0]) == frame_columns(r.rows)  # the union of every tick's columns
     assert float(rows[-1]["t_s"]) == pytest.approx(r.rows[-1]["t_s"])
     sc = json.loads((tmp_path / "scenario.json").read_text())
     assert sc["name"] == r.scenario.name
