@@ -1,6 +1,8 @@
 """Alarms and the tool-face dial for the rig floor, derived from a Frame (the page computes nothing).
 
-Pure functions of the latest Frame, the scenario's limits and the session's flags.
+Pure functions of the latest Frame, the scenario's limits and the session's flags. The pipe's
+limits (buckling, twist-off at the estimated bit's horizontal displacement) come from the
+scenario's `drillstring`; the loads from the Frame's measurements.
 """
 
 from __future__ import annotations
@@ -9,9 +11,10 @@ import math
 
 import numpy as np
 
-from sim_core.config import Scenario
+from sim_core.config import Scenario, drillstring_limits
 from sim_core.frames import rot_i_body, tangent_from_inclination_azimuth
 from sim_core.guidance import tool_face_gravity, tool_face_magnetic
+from sim_core.mechanics import LoadCheck, horizontal_displacement_m
 from sim_core.telemetry import Frame
 
 DRILLING = ("VERTICAL_DRILLING", "DIRECTIONAL_DRILLING")
@@ -50,6 +53,13 @@ def tool_face(frame: Frame) -> dict | None:
     }
 
 
+def pipe_load_checks(frame: Frame, sc: Scenario) -> tuple[LoadCheck, LoadCheck]:
+    """The Frame's measured WOB and TD torque against the pipe's buckling and twist-off limits
+    (twist-off at the estimated bit's horizontal displacement)."""
+    h = horizontal_displacement_m(frame.est_pos_i)
+    return drillstring_limits(sc).checks(frame.wob_n, frame.td_torque_nm, h)
+
+
 def alarms(
     frame: Frame | None,
     sc: Scenario,
@@ -84,6 +94,14 @@ def alarms(
                 "torque_limit",
                 f"TD torque {frame.td_torque_nm:.2f} N·m > limit {op.torque_limit_nm:.1f} N·m",
             )
+        near = sc.drillstring.alarm_fraction
+        pipe = pipe_load_checks(frame, sc)
+        for c in pipe:
+            if c.exceeded:
+                add("alarm", f"{c.code}_limit", c.message())
+        for c in pipe:
+            if not c.exceeded and c.ratio >= near:
+                add("warning", f"{c.code}_near", c.message())
         if jam_pending:
             add("warning", "jam", "jam drilling: motor stalled, waiting for the supervisor")
         g = next_guidance(frame)

@@ -14,7 +14,14 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from sim_core.units import INCH_M
+from sim_core.mechanics import (
+    BUILD_TVD_M,
+    MATERIALS,
+    DrillStringLimits,
+    PipeGeometry,
+    min_radius_of_curvature,
+)
+from sim_core.units import BAR_PA, INCH_M
 
 DEFAULT_SURVEY_INTERVAL_M = 0.025  # Drillbotics survey interval used by the twin (2.5 cm)
 
@@ -279,6 +286,100 @@ class Event(_Strict):
         return self
 
 
+class DrillStringConfig(_Strict):
+    """The drill pipe and its limits (thesis §3.3–3.4; SPEC §11). Defaults: the Drillbotics pipe,
+    6061-T6 aluminium, OD 3/8 in, wall 0.049 in; the thesis's safety radius 1.32 m.
+
+    The supervisor trips on WOB above the buckling limit and TD torque above the twist-off
+    limit at the estimated bit's horizontal displacement; the planner warns on a path or a BHA
+    that bends tighter than `min_radius_m`; the rig floor warns at `alarm_fraction` of a limit.
+    """
+
+    material: Literal["6061-T6", "316"] = Field(
+        "6061-T6", description="6061-T6 aluminium or 316 stainless steel (handbook E, σ_ys)"
+    )
+    od_m: float = Field(0.375 * INCH_M, ge=0.002, le=0.1, description="pipe outer diameter")
+    wall_m: float = Field(0.049 * INCH_M, gt=0.0, le=0.02, description="pipe wall thickness")
+    free_length_m: float = Field(
+        1.0, gt=0.0, le=10.0, description="unsupported pipe length for buckling (eq. 3.5)"
+    )
+    k_factor: float = Field(
+        1.0,
+        ge=0.5,
+        le=2.1,
+        description="effective length factor (Table 3.1): 1 pinned-pinned, 0.9 fixed-fixed "
+        "or fixed-pinned, 2.1 fixed-free",
+    )
+    buckling_safety_factor: float = Field(
+        1.0, ge=1.0, le=10.0, description="WOB limit = buckling load / this"
+    )
+    twist_off_safety_factor: float = Field(
+        1.0, ge=1.0, le=10.0, description="torque limit = twist-off torque / this"
+    )
+    design_pressure_bar: float = Field(
+        100.0, ge=0.0, le=1000.0, description="internal pressure of the twist-off limit"
+    )
+    design_wob_n: float = Field(
+        500.0, ge=0.0, le=5000.0, description="WOB of the twist-off limit (Table 3.3: 500 N)"
+    )
+    min_radius_m: float = Field(
+        1.32,
+        gt=0.0,
+        le=100.0,
+        description="smallest radius of curvature the pipe may be bent to (the thesis's "
+        "safety value for 6061-T6; its elastic limit is 1.19 m)",
+    )
+    build_tvd_m: float | None = Field(
+        None,
+        gt=0.0,
+        le=10.0,
+        description="TVD over which the well builds its horizontal displacement (twist-off "
+        "by displacement, Table 3.3; the thesis: 20 in); null: pilot bottom to the last target",
+    )
+    curvature_course_m: float = Field(
+        DEFAULT_SURVEY_INTERVAL_M,
+        gt=0.0,
+        le=1.0,
+        description="course length over which the planner measures a path's curvature "
+        "(as surveys 2.5 cm apart would see it)",
+    )
+    alarm_fraction: float = Field(
+        0.8, gt=0.0, lt=1.0, description="rig-floor warning above this share of a limit"
+    )
+
+    @model_validator(mode="after")
+    def _pipe(self) -> DrillStringConfig:
+        if self.wall_m >= self.od_m / 2.0:
+            raise ValueError(
+                f"wall_m {self.wall_m:.4g} m must be less than half od_m ({self.od_m / 2:.4g} m)"
+            )
+        elastic = min_radius_of_curvature(MATERIALS[self.material], self.pipe())
+        if self.min_radius_m < elastic:
+            raise ValueError(
+                f"min_radius_m {self.min_radius_m:.3g} m is below the elastic limit "
+                f"{elastic:.3g} m of this {self.material} pipe: give at least that"
+            )
+        return self
+
+    def pipe(self) -> PipeGeometry:
+        return PipeGeometry(od_m=self.od_m, wall_m=self.wall_m)
+
+    def limits(self, build_tvd_m: float = BUILD_TVD_M) -> DrillStringLimits:
+        """The typed limits of this pipe; `build_tvd_m` is used when the field is null."""
+        return DrillStringLimits(
+            material=MATERIALS[self.material],
+            pipe=self.pipe(),
+            min_radius_safe_m=self.min_radius_m,
+            unsupported_length_m=self.free_length_m,
+            k_factor=self.k_factor,
+            design_pressure_pa=self.design_pressure_bar * BAR_PA,
+            design_wob_n=self.design_wob_n,
+            build_tvd_m=self.build_tvd_m if self.build_tvd_m is not None else build_tvd_m,
+            buckling_safety_factor=self.buckling_safety_factor,
+            twist_off_safety_factor=self.twist_off_safety_factor,
+        )
+
+
 class EnvelopeConfig(_Strict):
     """Drillbotics starting-plan limits (SPEC §12–13)."""
 
@@ -307,6 +408,7 @@ class Scenario(_Strict):
     path: PathConfig = PathConfig()
     events: list[Event] = Field(default_factory=list)
     envelope: EnvelopeConfig = EnvelopeConfig()
+    drillstring: DrillStringConfig = DrillStringConfig()
 
     @field_validator("targets")
     @classmethod
@@ -329,6 +431,13 @@ class Scenario(_Strict):
         if problems and self.envelope.enforce:
             raise ValueError("targets outside the competition envelope: " + "; ".join(problems))
         return self
+
+
+def drillstring_limits(sc: Scenario) -> DrillStringLimits:
+    """The scenario's drill-string limits; the build runs from the pilot bottom to the last
+    target unless `drillstring.build_tvd_m` is given."""
+    build = float(sc.targets[-1][2]) - sc.operation.pilot_depth_m
+    return sc.drillstring.limits(build_tvd_m=build)
 
 
 def envelope_problems(

@@ -28,9 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-INCH = 0.0254
-BAR = 1e5
-G0 = 9.80665
+from sim_core.units import BAR_PA, INCH_M
 
 
 @dataclass(frozen=True)
@@ -45,13 +43,16 @@ class Material:
 AL_6061_T6 = Material("6061-T6 aluminium", 68.9e9, 276e6)
 SS_316 = Material("316 stainless steel", 193e9, 205e6)
 
+#: The materials a scenario's `drillstring.material` names.
+MATERIALS: dict[str, Material] = {"6061-T6": AL_6061_T6, "316": SS_316}
+
 
 @dataclass(frozen=True)
 class PipeGeometry:
     """Pipe cross-section; diameters in m."""
 
-    od_m: float = 0.375 * INCH
-    wall_m: float = 0.049 * INCH
+    od_m: float = 0.375 * INCH_M
+    wall_m: float = 0.049 * INCH_M
 
     @property
     def id_m(self) -> float:
@@ -82,7 +83,7 @@ K_FIXED_PINNED = 0.9
 K_FIXED_FREE = 2.1
 
 # Arc depth behind the thesis's displacement ↔ radius pairs (module docstring).
-BUILD_TVD_M = 20.0 * INCH
+BUILD_TVD_M = 20.0 * INCH_M
 
 
 # ----------------------------------------------------------------------------- buckling
@@ -190,14 +191,62 @@ def twist_off_torque(
 
 
 # ----------------------------------------------------------------------------- limits
+def horizontal_displacement_m(pos_i) -> float:
+    """Horizontal displacement of a point in {I} from the well head, √(x² + y²), m."""
+    return math.hypot(float(pos_i[0]), float(pos_i[1]))
+
+
+@dataclass(frozen=True)
+class LoadCheck:
+    """One measured load against its pipe limit (the supervisor trips on it, the display warns).
+
+    value and limit in `unit`; `where` says what the limit depends on (e.g. the displacement).
+    """
+
+    code: str  # "buckling" or "twist_off"
+    quantity: str  # "WOB", "TD torque"
+    value: float
+    limit: float
+    unit: str
+    where: str
+    digits: int = 2
+
+    @property
+    def exceeded(self) -> bool:
+        return self.value > self.limit
+
+    @property
+    def ratio(self) -> float:
+        """value / limit (inf for a positive load on a zero limit)."""
+        if self.limit > 0.0:
+            return self.value / self.limit
+        return math.inf if self.value > 0.0 else 0.0
+
+    @property
+    def limit_name(self) -> str:
+        return self.code.replace("_", "-")
+
+    def message(self) -> str:
+        """E.g. 'TD torque 7.90 N·m above twist-off limit 6.00 N·m at 4.0 in displacement'."""
+        d = self.digits
+        rel = "above" if self.exceeded else f"at {self.ratio:.0%} of"
+        return (
+            f"{self.quantity} {self.value:.{d}f} {self.unit} {rel} {self.limit_name} limit "
+            f"{self.limit:.{d}f} {self.unit} {self.where}"
+        )
+
+
 @dataclass(frozen=True)
 class DrillStringLimits:
     """Limits of the drill string for the supervisor and the planner (SI units).
 
-    max_dls_rad_m: 1/RC_safe (rad/m); the thesis's safety radius 1.32 m (4 in over the build)
-    for 6061-T6 by default. max_wob_n: buckling WOB of the unsupported length (eq. 3.11).
+    min_radius_safe_m: smallest radius of curvature the planner accepts; the thesis's safety
+    value 1.32 m (4 in over the build) for 6061-T6 by default (max_dls_rad_m = 1/RC_safe).
+    max_wob_n: buckling WOB of the unsupported length (eq. 3.11) / buckling_safety_factor.
     burst_drilling_pa / burst_tripping_pa: eq. 3.12 with SF 3 / 2. Twist-off at the design
-    pressure and WOB (default 100 bar, 500 N, the thesis's worst case of Table 3.3).
+    pressure and WOB (default 100 bar, 500 N, the thesis's worst case of Table 3.3), divided by
+    twist_off_safety_factor. build_tvd_m: the TVD over which a horizontal displacement is built
+    (the arc of `radius_for_displacement`); the thesis's 20 in by default.
     """
 
     material: Material = AL_6061_T6
@@ -205,9 +254,11 @@ class DrillStringLimits:
     min_radius_safe_m: float = 1.32
     unsupported_length_m: float = 1.0
     k_factor: float = K_PINNED_PINNED
-    design_pressure_pa: float = 100.0 * BAR
+    design_pressure_pa: float = 100.0 * BAR_PA
     design_wob_n: float = 500.0
     build_tvd_m: float = BUILD_TVD_M
+    buckling_safety_factor: float = 1.0
+    twist_off_safety_factor: float = 1.0
 
     @property
     def max_dls_rad_m(self) -> float:
@@ -222,8 +273,14 @@ class DrillStringLimits:
         return min_radius_of_curvature(self.material, self.pipe)
 
     @property
-    def max_wob_n(self) -> float:
+    def buckling_load_n(self) -> float:
+        """Critical WOB of the unsupported length, no safety factor (eq. 3.11), N."""
         return max_wob_buckling(self.material, self.pipe, self.unsupported_length_m, self.k_factor)
+
+    @property
+    def max_wob_n(self) -> float:
+        """Largest WOB allowed: the buckling load over its safety factor, N."""
+        return self.buckling_load_n / self.buckling_safety_factor
 
     @property
     def burst_drilling_pa(self) -> float:
@@ -234,22 +291,47 @@ class DrillStringLimits:
         return burst_pressure(self.material, self.pipe, 2.0)
 
     def twist_off_torque_at_radius_nm(self, radius_of_curvature_m: float) -> float:
-        """Twist-off torque (N·m) of the pipe bent to radius RC (m; inf = straight)."""
-        return twist_off_torque(
+        """Allowed torque (N·m) of the pipe bent to radius RC (m; inf = straight)."""
+        t = twist_off_torque(
             self.material,
             self.pipe,
             radius_of_curvature_m,
             self.design_pressure_pa,
             self.design_wob_n,
         )
+        return t / self.twist_off_safety_factor
 
     def twist_off_torque_at_dls_nm(self, dls_rad_m: float) -> float:
-        """Twist-off torque (N·m) at dogleg severity `dls_rad_m` (rad/m)."""
+        """Allowed torque (N·m) at dogleg severity `dls_rad_m` (rad/m)."""
         rc = math.inf if dls_rad_m <= 0.0 else 1.0 / dls_rad_m
         return self.twist_off_torque_at_radius_nm(rc)
 
     def twist_off_torque_nm(self, horizontal_displacement_m: float) -> float:
-        """Twist-off torque (N·m) for a build to `horizontal_displacement_m` (Table 3.3)."""
+        """Allowed torque (N·m) for a build to `horizontal_displacement_m` (Table 3.3)."""
         return self.twist_off_torque_at_radius_nm(
             radius_for_displacement(horizontal_displacement_m, self.build_tvd_m)
+        )
+
+    # ------------------------------------------------------------------ loads against limits
+    def buckling_check(self, wob_n: float) -> LoadCheck:
+        """The WOB (N, compression positive) against the buckling limit."""
+        where = f"({self.unsupported_length_m:.2f} m unsupported, K {self.k_factor:g})"
+        return LoadCheck("buckling", "WOB", wob_n, self.max_wob_n, "N", where, digits=0)
+
+    def twist_off_check(self, torque_nm: float, horizontal_displacement_m: float) -> LoadCheck:
+        """|torque| (N·m) against the twist-off limit at this horizontal displacement (m)."""
+        h = horizontal_displacement_m
+        where = f"at {h / INCH_M:.1f} in ({h:.3f} m) displacement"
+        limit = self.twist_off_torque_nm(h)
+        if limit == 0.0:
+            where += " (bending alone yields the pipe there)"
+        return LoadCheck("twist_off", "TD torque", abs(torque_nm), limit, "N·m", where)
+
+    def checks(
+        self, wob_n: float, torque_nm: float, horizontal_displacement_m: float
+    ) -> tuple[LoadCheck, LoadCheck]:
+        """(buckling, twist-off) checks of a measured WOB and torque at a displacement."""
+        return (
+            self.buckling_check(wob_n),
+            self.twist_off_check(torque_nm, horizontal_displacement_m),
         )

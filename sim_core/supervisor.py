@@ -3,7 +3,9 @@
 Vertical phase:    TAG_ROCK → HOIST_UP → INITIALIZE → VERTICAL_DRILLING → VERTICAL_TERMINATE
 Directional phase: ORIENT_BIT → TAG_ROCK → HOIST_UP → INITIALIZE → DIRECTIONAL_DRILLING
                    → DIRECTIONAL_TERMINATE → FINISHED
-Safety sequence:   while drilling, ROP below a threshold (on bottom), WOB or torque above limits
+Safety sequence:   while drilling, ROP below a threshold (on bottom), WOB or torque above the
+                   operation's limits, WOB above the pipe's buckling limit or TD torque above its
+                   twist-off limit at the estimated bit's horizontal displacement (`mechanics`)
                    → HOIST_UP → (directional: ORIENT_BIT) → TAG_ROCK → HOIST_UP → INITIALIZE →
                    back to drilling.
 Survey mode (Drillbotics rule; SPEC §5), when `survey_interval_m` is set: every interval of the
@@ -27,6 +29,8 @@ from enum import StrEnum
 
 from sim_core.config import OperationConfig
 from sim_core.estimation import Estimate
+from sim_core.frames import control_to_inertial
+from sim_core.mechanics import DrillStringLimits, horizontal_displacement_m
 from sim_core.sensors import Measurement
 from sim_core.units import m_s_to_cm_min
 
@@ -72,8 +76,11 @@ class Supervisor:
         td_vertical_rpm: float,
         spinup_s: float,
         survey_offset_m: float = 0.0,
+        drillstring: DrillStringLimits | None = None,
     ):
+        """`drillstring`: the pipe's limits (None: only the operation's WOB and torque limits)."""
         self.op = op
+        self.drillstring = drillstring
         self.survey_offset_m = survey_offset_m
         self.final_depth_m = final_depth_m
         self.rop_nominal = rop_nominal_m_s
@@ -245,6 +252,18 @@ class Supervisor:
             self.next_survey_md += interval
         return True
 
+    def _pipe_limit(self, t: float, m: Measurement, est: Estimate) -> bool:
+        """Measured WOB above buckling or TD torque above twist-off at the estimated bit's
+        horizontal displacement → safety sequence; True if one tripped."""
+        if self.drillstring is None:
+            return False
+        h = horizontal_displacement_m(control_to_inertial(est.x[0:3]))
+        for check in self.drillstring.checks(m.wob_n, m.td_torque_nm, h):
+            if check.exceeded:
+                self.safety(t, check.message())
+                return True
+        return False
+
     def _check_drilling(self, t: float, m: Measurement, est: Estimate) -> None:
         op = self.op
         depth = est.x[0]  # TVD of the bit in {I} is x_c
@@ -279,6 +298,8 @@ class Supervisor:
                 Mode.SURVEY,
                 f"survey interval: surveyed MD {est.md_m - self.sensor_offset():.4f} m",
             )
+            return
+        if self._pipe_limit(t, m, est):
             return
         if m.wob_n > op.wob_limit_n:
             self.safety(t, f"WOB {m.wob_n:.1f} N > limit {op.wob_limit_n:.0f} N")

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_core.config import Scenario, ScenarioError
+from sim_core.config import Scenario, ScenarioError, drillstring_limits
 from sim_core.control import make_directional
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.control.directional_pid import steering_demand
@@ -35,6 +35,7 @@ from sim_core.frames import control_to_inertial, inclination_azimuth, unwrap_nea
 from sim_core.guidance import TargetGuidance, guidance_for_targets
 from sim_core.model import ModelParams
 from sim_core.planning import PATH_BUILDERS, ReferencePath, ReferenceTracker, bent_angle_for_dls
+from sim_core.planning.bending import with_bending_warnings
 from sim_core.plant import Command
 from sim_core.scoring import horizontal_miss_at_tvd, target_errors
 from sim_core.sensors import Measurement
@@ -91,6 +92,8 @@ def build_reference(sc: Scenario, params: ModelParams) -> tuple[ReferencePath, M
     if method == "circle" and sc.path.set_bent_angle_from_circle:
         alpha = bent_angle_for_dls(path.info["dls_rad_m"], sc.bha.l1_m, sc.bha.l2_m, sc.path.k_s)
         params = ModelParams.from_scenario(sc, bent_angle_deg=math.degrees(alpha))
+    course = sc.drillstring.curvature_course_m
+    path = with_bending_warnings(path, drillstring_limits(sc), params.dls_rad_m, course)
     return path, params
 
 
@@ -127,6 +130,7 @@ class Twin:
             td_vertical_rpm=op.td_vertical_rpm,
             spinup_s=scenario.rig.downhole_motor_spinup_s,
             survey_offset_m=sensor_offset_m(scenario),
+            drillstring=drillstring_limits(scenario),
         )
         self.survey_taker = SurveyTaker(scenario, self.params.alpha_rad)
         self.simple = SimpleOperations(scenario, self.params)

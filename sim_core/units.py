@@ -7,6 +7,7 @@ import math
 RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 INCH_M = 0.0254
+BAR_PA = 1e5  # pressure: 1 bar in Pa
 
 
 def rpm_to_rad_s(rpm: float) -> float:

@@ -8,14 +8,15 @@ not state its material constants; handbook E and σ_ys differ by < 1 % between s
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
+from sim_core.config import DrillStringConfig, ScenarioError, drillstring_limits, scenario_from_dict
+
 from sim_core.mechanics import (
     AL_6061_T6,
-    BAR,
     DRILL_PIPE,
-    INCH,
     SS_316,
     DrillStringLimits,
     bending_stress,
@@ -29,6 +30,8 @@ from sim_core.mechanics import (
     radius_for_displacement,
     twist_off_torque,
 )
+from sim_core.units import BAR_PA as BAR
+from sim_core.units import INCH_M as INCH
 
 REL = 0.02
 
@@ -147,3 +150,95 @@ def test_limits_dls_and_twist_off_consistent():
     assert lim.twist_off_torque_at_dls_nm(1 / rc) == pytest.approx(
         lim.twist_off_torque_nm(4 * INCH)
     )
+
+
+# ----------------------------------------------------------------------------- typed limits
+def test_scenario_default_pipe_is_spec_11():
+    cfg = DrillStringConfig()
+    lim = cfg.limits()  # the thesis's 20 in build
+    assert lim.material is AL_6061_T6
+    assert lim.pipe.od_m == pytest.approx(0.375 * INCH)
+    assert lim.pipe.wall_m == pytest.approx(0.049 * INCH)
+    assert lim.min_radius_safe_m == 1.32
+    assert lim.min_radius_elastic_m == pytest.approx(1.19, rel=REL)
+    for h_in, limit_nm in ((0.0, 21.3), (2.375, 17.0), (3.19, 13.2), (4.0, 6.0)):
+        assert lim.twist_off_torque_nm(h_in * INCH) == pytest.approx(limit_nm, rel=REL)
+    assert lim.max_wob_n == pytest.approx(max_wob_buckling(AL_6061_T6, DRILL_PIPE, 1.0, 1.0))
+
+
+def test_safety_factors_divide_the_limits():
+    base = DrillStringConfig().limits()
+    sf = DrillStringConfig(buckling_safety_factor=2.0, twist_off_safety_factor=1.5).limits()
+    assert sf.max_wob_n == pytest.approx(base.max_wob_n / 2.0)
+    assert sf.buckling_load_n == pytest.approx(base.buckling_load_n)
+    assert sf.twist_off_torque_nm(4 * INCH) == pytest.approx(
+        base.twist_off_torque_nm(4 * INCH) / 1.5
+    )
+
+
+def test_scenario_build_runs_from_the_pilot_to_the_last_target():
+    sc = scenario_from_dict({"targets": [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5], [0.2, 0.05, 0.8]]})
+    lim = drillstring_limits(sc)
+    assert lim.build_tvd_m == pytest.approx(0.8 - 4 * INCH)
+    # a longer build bends less for the same displacement: a higher limit than Table 3.3's
+    assert lim.twist_off_torque_nm(4 * INCH) > 6.0 * (1 + REL)
+    fixed = scenario_from_dict(
+        {"targets": [[0.0, 0.0, 0.2]], "drillstring": {"build_tvd_m": 20 * INCH}}
+    )
+    assert drillstring_limits(fixed).twist_off_torque_nm(4 * INCH) == pytest.approx(6.0, rel=REL)
+
+
+def test_twist_off_check_names_the_limit_and_its_value():
+    lim = DrillStringConfig().limits()
+    c = lim.twist_off_check(-7.9, 4 * INCH)  # either direction of rotation
+    assert c.exceeded and c.code == "twist_off"
+    assert c.value == pytest.approx(7.9) and c.limit == pytest.approx(6.0, rel=REL)
+    msg = c.message()
+    assert msg.startswith("TD torque 7.90 N·m above twist-off limit 6.0")
+    assert "at 4.0 in (0.102 m) displacement" in msg
+    ok = lim.twist_off_check(0.21, 4 * INCH)
+    assert not ok.exceeded and ok.ratio == pytest.approx(0.21 / c.limit)
+    assert "TD torque 0.21 N·m at 3% of twist-off limit 6.05 N·m" in ok.message()
+
+
+def test_buckling_check_names_the_limit_and_its_value():
+    lim = DrillStringConfig(free_length_m=2.0).limits()
+    want = math.pi**2 * AL_6061_T6.e_pa * DRILL_PIPE.second_moment_m4 / 2.0**2
+    c = lim.buckling_check(60.0)
+    assert c.limit == pytest.approx(want) and c.exceeded
+    assert c.message().startswith(f"WOB 60 N above buckling limit {want:.0f} N")
+    assert not lim.buckling_check(30.0).exceeded
+
+
+def test_steel_pipe_yields_in_bending_beyond_about_an_inch_of_build():
+    # §3.4.3: 316 steel stays elastic only to RC 4.86 m (here 4.48 m, see above): beyond that
+    # bending alone reaches yield and no torque is left
+    lim = DrillStringConfig(material="316", min_radius_m=4.86).limits()
+    h_yield = displacement_for_radius(lim.min_radius_elastic_m)
+    assert lim.twist_off_torque_nm(1.2 * h_yield) == 0.0
+    c = lim.twist_off_check(0.21, 1.2 * h_yield)
+    assert c.exceeded and "bending alone yields the pipe" in c.message()
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "words"),
+    [
+        ("od_m", 0.5, "drillstring.od_m"),
+        ("wall_m", 0.0, "drillstring.wall_m"),
+        ("free_length_m", -1.0, "drillstring.free_length_m"),
+        ("k_factor", 3.0, "drillstring.k_factor"),
+        ("buckling_safety_factor", 0.5, "drillstring.buckling_safety_factor"),
+        ("alarm_fraction", 1.5, "drillstring.alarm_fraction"),
+        ("material", "titanium", "drillstring.material"),
+        ("wall_m", 0.005, "wall_m 0.005 m must be less than half od_m"),
+        ("min_radius_m", 1.0, "min_radius_m 1 m is below the elastic limit 1.19 m"),
+    ],
+)
+def test_bad_drillstring_fields_are_named(field, value, words):
+    with pytest.raises(ScenarioError, match=re.escape(words)):
+        scenario_from_dict({"targets": [[0.0, 0.0, 0.2]], "drillstring": {field: value}})
+
+
+def test_steel_needs_its_own_minimum_radius():
+    with pytest.raises(ScenarioError, match="elastic limit 4.48 m of this 316 pipe"):
+        scenario_from_dict({"targets": [[0.0, 0.0, 0.2]], "drillstring": {"material": "316"}})
