@@ -13,7 +13,6 @@ import re
 import pytest
 
 from sim_core.config import DrillStringConfig, ScenarioError, drillstring_limits, scenario_from_dict
-
 from sim_core.mechanics import (
     AL_6061_T6,
     DRILL_PIPE,
