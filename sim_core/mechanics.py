@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 from sim_core.units import BAR_PA, INCH_M
 
@@ -200,7 +201,8 @@ def horizontal_displacement_m(pos_i) -> float:
 class LoadCheck:
     """One measured load against its pipe limit (the supervisor trips on it, the display warns).
 
-    value and limit in `unit`; `where` says what the limit depends on (e.g. the displacement).
+    value and limit in `unit`. `at_m` is what the limit depends on: the unsupported length for
+    buckling (with `k_factor`), the horizontal displacement for twist-off; `where` says so.
     """
 
     code: str  # "buckling" or "twist_off"
@@ -208,8 +210,18 @@ class LoadCheck:
     value: float
     limit: float
     unit: str
-    where: str
+    at_m: float
+    k_factor: float = K_PINNED_PINNED
     digits: int = 2
+
+    @property
+    def where(self) -> str:
+        if self.code == "buckling":
+            return f"({self.at_m:.2f} m unsupported, K {self.k_factor:g})"
+        out = f"at {self.at_m / INCH_M:.1f} in ({self.at_m:.3f} m) displacement"
+        if self.limit == 0.0:
+            out += " (bending alone yields the pipe there)"
+        return out
 
     @property
     def exceeded(self) -> bool:
@@ -268,16 +280,16 @@ class DrillStringLimits:
     def max_dls_deg_m(self) -> float:
         return math.degrees(self.max_dls_rad_m)
 
-    @property
+    @cached_property
     def min_radius_elastic_m(self) -> float:
         return min_radius_of_curvature(self.material, self.pipe)
 
-    @property
+    @cached_property
     def buckling_load_n(self) -> float:
         """Critical WOB of the unsupported length, no safety factor (eq. 3.11), N."""
         return max_wob_buckling(self.material, self.pipe, self.unsupported_length_m, self.k_factor)
 
-    @property
+    @cached_property
     def max_wob_n(self) -> float:
         """Largest WOB allowed: the buckling load over its safety factor, N."""
         return self.buckling_load_n / self.buckling_safety_factor
@@ -315,17 +327,34 @@ class DrillStringLimits:
     # ------------------------------------------------------------------ loads against limits
     def buckling_check(self, wob_n: float) -> LoadCheck:
         """The WOB (N, compression positive) against the buckling limit."""
-        where = f"({self.unsupported_length_m:.2f} m unsupported, K {self.k_factor:g})"
-        return LoadCheck("buckling", "WOB", wob_n, self.max_wob_n, "N", where, digits=0)
+        return LoadCheck(
+            "buckling",
+            "WOB",
+            wob_n,
+            self.max_wob_n,
+            "N",
+            self.unsupported_length_m,
+            self.k_factor,
+            digits=0,
+        )
 
     def twist_off_check(self, torque_nm: float, horizontal_displacement_m: float) -> LoadCheck:
         """|torque| (N·m) against the twist-off limit at this horizontal displacement (m)."""
         h = horizontal_displacement_m
-        where = f"at {h / INCH_M:.1f} in ({h:.3f} m) displacement"
         limit = self.twist_off_torque_nm(h)
-        if limit == 0.0:
-            where += " (bending alone yields the pipe there)"
-        return LoadCheck("twist_off", "TD torque", abs(torque_nm), limit, "N·m", where)
+        return LoadCheck("twist_off", "TD torque", abs(torque_nm), limit, "N·m", h)
+
+    def exceeded(
+        self, wob_n: float, torque_nm: float, horizontal_displacement_m: float
+    ) -> LoadCheck | None:
+        """The first limit a measured WOB or torque exceeds (buckling first), else None.
+
+        The same test as `checks(...)[k].exceeded`, without building the checks (every tick)."""
+        if wob_n > self.max_wob_n:
+            return self.buckling_check(wob_n)
+        if abs(torque_nm) > self.twist_off_torque_nm(horizontal_displacement_m):
+            return self.twist_off_check(torque_nm, horizontal_displacement_m)
+        return None
 
     def checks(
         self, wob_n: float, torque_nm: float, horizontal_displacement_m: float

@@ -258,11 +258,11 @@ class Supervisor:
         if self.drillstring is None:
             return False
         h = horizontal_displacement_m(control_to_inertial(est.x[0:3]))
-        for check in self.drillstring.checks(m.wob_n, m.td_torque_nm, h):
-            if check.exceeded:
-                self.safety(t, check.message())
-                return True
-        return False
+        check = self.drillstring.exceeded(m.wob_n, m.td_torque_nm, h)
+        if check is None:
+            return False
+        self.safety(t, check.message())
+        return True
 
     def _check_drilling(self, t: float, m: Measurement, est: Estimate) -> None:
         op = self.op

@@ -241,3 +241,21 @@ def test_bad_drillstring_fields_are_named(field, value, words):
 def test_steel_needs_its_own_minimum_radius():
     with pytest.raises(ScenarioError, match="elastic limit 4.48 m of this 316 pipe"):
         scenario_from_dict({"targets": [[0.0, 0.0, 0.2]], "drillstring": {"material": "316"}})
+
+
+@pytest.mark.parametrize(
+    ("wob", "torque", "h_in", "code"),
+    [
+        (30.0, 0.2, 0.0, None),
+        (200.0, 0.2, 0.0, "buckling"),
+        (30.0, -7.0, 4.0, "twist_off"),
+        (30.0, 7.0, 0.0, None),
+        (200.0, 7.0, 4.0, "buckling"),
+    ],
+)
+def test_exceeded_agrees_with_the_checks(wob, torque, h_in, code):
+    lim = DrillStringConfig().limits()
+    got = lim.exceeded(wob, torque, h_in * INCH)
+    assert (got and got.code) == code
+    first = next((c for c in lim.checks(wob, torque, h_in * INCH) if c.exceeded), None)
+    assert got == first
