@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -30,6 +31,7 @@ SUBCOMMAND_IMPORTS = {
 
 _STAGES = """
 import json, sys, time
+time.perf_counter = time.process_time if sys.argv[4] == "cpu" else time.perf_counter
 t0 = time.perf_counter()
 from server.outputs.console import print_summary
 from server.outputs.run_files import write_outputs
@@ -47,14 +49,21 @@ print(json.dumps({"imports": t1 - t0, "build": t2 - t1, "run": t3 - t2, "write":
 """
 
 
-def _wall(cmd: list[str]) -> float:
-    t0 = time.perf_counter()
+def _children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _wall_cpu(cmd: list[str]) -> tuple[float, float]:
+    c0, t0 = _children_cpu(), time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _children_cpu() - c0
 
 
-def median_wall(cmd: list[str], repeat: int) -> float:
-    return statistics.median(_wall(cmd) for _ in range(repeat))
+def median_wall(cmd: list[str], repeat: int) -> tuple[float, float]:
+    """Median wall time and median CPU time (user + system) of `cmd`, s."""
+    tries = [_wall_cpu(cmd) for _ in range(repeat)]
+    return statistics.median(t[0] for t in tries), statistics.median(t[1] for t in tries)
 
 
 def main() -> None:
@@ -64,21 +73,25 @@ def main() -> None:
     a = ap.parse_args()
     py = sys.executable
 
-    bare = median_wall([py, "-c", "pass"], a.repeat)
-    helps = median_wall([py, "-m", "server.cli", "--help"], a.repeat)
-    print(f"python -c pass                 {bare:6.3f} s (the interpreter alone)")
-    print(f"drilltwin --help               {helps:6.3f} s (target ≤ 0.3 s)")
+    print("wall time (CPU time: user + system, less sensitive to a loaded machine)")
+    bare, bare_cpu = median_wall([py, "-c", "pass"], a.repeat)
+    helps, helps_cpu = median_wall([py, "-m", "server.cli", "--help"], a.repeat)
+    print(f"python -c pass                 {bare:6.3f} s ({bare_cpu:.3f} s) the interpreter alone")
+    print(f"drilltwin --help               {helps:6.3f} s ({helps_cpu:.3f} s) target ≤ 0.3 s")
     for name, stmt in SUBCOMMAND_IMPORTS.items():
-        t = median_wall([py, "-c", stmt], a.repeat) - bare
-        print(f"imports of `drilltwin {name:<5}`   {t:6.3f} s (over the bare interpreter)")
+        t, c = median_wall([py, "-c", stmt], a.repeat)
+        print(
+            f"imports of `drilltwin {name:<5}`   {t - bare:6.3f} s ({c - bare_cpu:.3f} s) "
+            "over the bare interpreter"
+        )
 
     with tempfile.TemporaryDirectory() as tmp:
-        for plots in (True, False):
+        for plots, clock in ((True, "wall"), (True, "cpu"), (False, "wall"), (False, "cpu")):
             tries = []
             for k in range(max(1, a.repeat // 2)):
-                out = Path(tmp) / f"stages-{plots}-{k}"
+                out = Path(tmp) / f"stages-{plots}-{clock}-{k}"
                 r = subprocess.run(
-                    [py, "-c", _STAGES, a.scenario, str(out), "1" if plots else "0"],
+                    [py, "-c", _STAGES, a.scenario, str(out), "1" if plots else "0", clock],
                     check=True,
                     capture_output=True,
                     text=True,
@@ -88,7 +101,8 @@ def main() -> None:
             med = {k: statistics.median(t[k] for t in tries) for k in tries[0]}
             over = med["imports"] + med["build"] + med["write"]
             print(
-                f"drilltwin run ({'plots' if plots else 'no plots'}): imports {med['imports']:.3f} s, "
+                f"drilltwin run ({'plots' if plots else 'no plots'}, {clock}): "
+                f"imports {med['imports']:.3f} s, "
                 f"scenario + twin {med['build']:.3f} s, run {med['run']:.3f} s, "
                 f"writing {med['write']:.3f} s; overhead besides the run {over:.3f} s "
                 "(target ≤ 1 s)"
