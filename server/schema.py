@@ -261,7 +261,10 @@ class Transition(BaseModel):
 
 class Alarm(BaseModel):
     level: Literal["info", "warning", "alarm"]
-    code: str = Field(description="stable identifier, e.g. 'safety', 'wob_limit'")
+    code: str = Field(
+        description="stable identifier, e.g. 'safety', 'wob_limit'; the pipe's limits: "
+        "'buckling_limit', 'twist_off_limit' (exceeded), 'buckling_near', 'twist_off_near'"
+    )
     message: str
 
 
