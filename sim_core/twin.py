@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sim_core.config import Scenario
+from sim_core.config import Scenario, drillstring_limits
 from sim_core.control import make_directional
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.control.simple import SimpleOperations
@@ -75,6 +75,7 @@ class Twin:
             td_vertical_rpm=op.td_vertical_rpm,
             spinup_s=scenario.rig.downhole_motor_spinup_s,
             survey_offset_m=self.info.sensor_offset_m,
+            drillstring=drillstring_limits(scenario),
         )
         self.navigation = Navigation()
         self.steering = Steering(scenario, path, self.targets_i)

@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 
-from sim_core.config import Scenario, ScenarioError
+from sim_core.config import Scenario, ScenarioError, drillstring_limits
 from sim_core.model import ModelParams
 from sim_core.planning import PATH_BUILDERS, ReferencePath, bent_angle_for_dls
+from sim_core.planning.bending import with_bending_warnings
 
 
 def build_reference(sc: Scenario, params: ModelParams) -> tuple[ReferencePath, ModelParams]:
@@ -34,4 +35,6 @@ def build_reference(sc: Scenario, params: ModelParams) -> tuple[ReferencePath, M
     if method == "circle" and sc.path.set_bent_angle_from_circle:
         alpha = bent_angle_for_dls(path.info["dls_rad_m"], sc.bha.l1_m, sc.bha.l2_m, sc.path.k_s)
         params = ModelParams.from_scenario(sc, bent_angle_deg=math.degrees(alpha))
+    course = sc.drillstring.curvature_course_m
+    path = with_bending_warnings(path, drillstring_limits(sc), params.dls_rad_m, course)
     return path, params
