@@ -204,7 +204,6 @@ class Session:
         self.behind = False
         self._finished_at: float | None = None
         self._last_frame_wall = time.time()
-        self._pending_frames: list[Frame] = []
 
     def attach_scene(self, scene) -> None:
         """A 3-D scene with `new_run(info)`, `update(frames, record, status)` and
