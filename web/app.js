@@ -5,16 +5,21 @@
 
 const $ = (id) => document.getElementById(id);
 const DEG = 180 / Math.PI;
-const DRILLING = ["VERTICAL_DRILLING", "DIRECTIONAL_DRILLING"];
-const MOVING = ["TAG_ROCK", "HOIST_UP", "INITIALIZE", "ORIENT_BIT", "VERTICAL_TERMINATE",
-  "DIRECTIONAL_TERMINATE", "SURVEY"];
+const TOAST_OK_MS = 5000; // a reply stays this long on the page, a refusal longer
+const TOAST_REFUSED_MS = 12000;
+const PICK_KEEP_MS = 30000; // an unfitted bent-angle pick is kept this long after the last touch
+
+// Supervisor modes by what the rig is doing (the border colour of the mode box). The schema's
+// mode list replaces these at start when it carries one (see readModes).
+let DRILLING = ["VERTICAL_DRILLING", "DIRECTIONAL_DRILLING"];
+let END_MODES = ["FINISHED", "ABORTED"];
 
 // Fields of the wire schema this page reads; checked against GET /api/schema at start.
 const NEEDS = {
   live_state: ["seq", "t_s", "mode", "reason", "status", "alarms", "tool_face", "guidance",
     "recent_transitions", "frame"],
   frame: ["wob_n", "est_rop_m_s", "td_rpm", "td_torque_nm", "hm_pos_m", "est_bit_md_m",
-    "est_md_m", "est_pos_i", "est_inc_rad", "est_az_rad", "slide_fraction"],
+    "est_md_m", "est_pos_i", "on_bottom", "est_inc_rad", "est_az_rad", "slide_fraction"],
   guidance: ["index", "dls_required_deg_m", "bha_dls_rad_m", "distance_3d_m",
     "distance_across_m", "azimuth_to_target_rad", "tool_face_rad", "tool_face_mode",
     "reachable", "remaining"],
@@ -25,6 +30,10 @@ let schemaProblems = [];
 let last = null;
 let lastMsgAt = 0;
 let feed = null;
+let toastTimer = null;
+// The operator's bent-angle pick, kept while they are choosing (feed messages do not reset the
+// select until it is fitted, refused, or left alone for PICK_KEEP_MS).
+let bentPick = null; // {value, at}
 
 function fmt(v, digits) {
   return v === null || v === undefined || !Number.isFinite(v) ? "—" : v.toFixed(digits);
@@ -51,11 +60,34 @@ function schemaFields(schema, name) {
   const s = schema[name] || {};
   return s.properties || {};
 }
+function resolveRef(schema, part, prop) {
+  const ref = prop && (prop.$ref || (prop.allOf && prop.allOf[0] && prop.allOf[0].$ref));
+  if (!ref) return prop;
+  const name = ref.split("/").pop();
+  return (part.$defs || schema.$defs || {})[name] || prop;
+}
+// The supervisor's modes from the schema: explicit groups (schema.modes.drilling / .end) when it
+// has them, else the enum of live_state.mode (drilling modes are the *_DRILLING ones).
+function readModes(schema) {
+  const groups = schema.modes;
+  if (groups && Array.isArray(groups.drilling)) {
+    DRILLING = groups.drilling;
+    if (Array.isArray(groups.end)) END_MODES = groups.end;
+    return;
+  }
+  const part = schema.live_state || {};
+  const mode = resolveRef(schema, part, (part.properties || {}).mode);
+  if (mode && Array.isArray(mode.enum)) {
+    DRILLING = mode.enum.filter((m) => m.endsWith("_DRILLING"));
+    END_MODES = END_MODES.filter((m) => mode.enum.includes(m));
+  }
+}
 async function loadSchema() {
   try {
     const r = await fetch("/api/schema");
     const schema = await r.json();
     schemaVersion = schema.version;
+    readModes(schema);
     const props = {
       live_state: schemaFields(schema, "live_state"),
       frame: schemaFields(schema, "frame"),
@@ -86,7 +118,7 @@ function render(st) {
   const box = $("mode-box");
   const safety = (st.alarms || []).some((a) => a.code === "safety");
   box.className = "mode-box " + (safety ? "safety" : DRILLING.includes(mode) ? "drilling"
-    : MOVING.includes(mode) ? "moving" : "done");
+    : END_MODES.includes(mode) || mode === "—" ? "done" : "moving");
   setText("elapsed", clock(st.t_s));
   const s = st.status;
   setText("run-state", s.state);
@@ -99,6 +131,9 @@ function render(st) {
     setText("torque", fmt(f.td_torque_nm, 2));
     setText("hm", fmt(f.hm_pos_m * 100, 1));
     setText("md", fmt(f.est_bit_md_m, 3));
+    // est_pos_i is the bit on bottom; off bottom it stays at the hole bottom (the bit is above
+    // it), so the tile then says what it shows.
+    setText("tvd-label", f.on_bottom ? "Bit depth TVD" : "Hole depth TVD");
     setText("tvd", fmt(f.est_pos_i ? f.est_pos_i[2] : null, 3));
     setText("hole-md", fmt(f.est_md_m, 3));
     setText("inc", deg(f.est_inc_rad));
@@ -140,12 +175,12 @@ function renderTargets(gs) {
     const ok = g.reachable;
     return `<tr class="${i === 0 ? "next" : "later"}" data-target="${g.index + 1}">
       <td>T${g.index + 1}</td>
-      <td class="${ok ? "good" : "bad"}">${fmt(g.dls_required_deg_m, 1)} °/m</td>
-      <td>${fmt(bha, 1)} °/m</td>
-      <td>${fmt(g.distance_3d_m * 100, 1)} cm</td>
-      <td>${fmt(g.distance_across_m * 100, 1)} cm</td>
+      <td class="${ok ? "good" : "bad"}">${fmt(g.dls_required_deg_m, 1)}<span class="unit">°/m</span></td>
+      <td>${fmt(bha, 1)}<span class="unit">°/m</span></td>
+      <td>${fmt(g.distance_3d_m * 100, 1)}<span class="unit">cm</span></td>
+      <td>${fmt(g.distance_across_m * 100, 1)}<span class="unit">cm</span></td>
       <td>${fmt(deg360(g.azimuth_to_target_rad), 0)}°</td>
-      <td>${fmt(deg360(g.tool_face_rad), 0)}° ${g.tool_face_mode === "gravity" ? "GTF" : "MTF"}</td>
+      <td>${fmt(deg360(g.tool_face_rad), 0)}°<span class="unit">${g.tool_face_mode === "gravity" ? "GTF" : "MTF"}</span></td>
       <td class="${ok ? "good" : "bad"}">${ok ? "yes" : "NO"}</td></tr>`;
   }).join("");
 }
@@ -184,15 +219,30 @@ function renderControls(s) {
     if (![...speed.options].some((o) => o.value === v)) speed.add(new Option(v, v));
     speed.value = v;
   }
+  renderBent(s);
+  $("btn-jam").disabled = !(s.state === "running" && last && DRILLING.includes(last.mode));
+}
+
+function renderBent(s) {
   const bent = $("bent");
   const opts = s.bent_angles_available_deg.map(String);
   if ([...bent.options].map((o) => o.value).join() !== opts.join()) {
     bent.innerHTML = opts.map((a) => `<option value="${a}">${a}°</option>`).join("");
+    bentPick = null; // another BHA set: an old pick means nothing
   }
-  if (document.activeElement !== bent) bent.value = String(s.bent_angle_deg);
-  $("btn-bent").disabled = !s.bent_angle_change_allowed;
-  $("btn-bent").title = s.bent_angle_reason;
-  $("btn-jam").disabled = !(s.state === "running" && last && DRILLING.includes(last.mode));
+  const fitted = String(s.bent_angle_deg);
+  if (bentPick && (bentPick.value === fitted || Date.now() - bentPick.at > PICK_KEEP_MS)) {
+    bentPick = null;
+  }
+  if (!bentPick && document.activeElement !== bent) bent.value = fitted;
+  const fit = $("btn-bent");
+  fit.disabled = !s.bent_angle_change_allowed;
+  fit.title = s.bent_angle_reason;
+  fit.classList.toggle("pending", Boolean(bentPick));
+  let note = "";
+  if (!s.bent_angle_change_allowed) note = `bent sub locked: ${s.bent_angle_reason}`;
+  else if (bentPick) note = `picked ${bentPick.value}°, fitted ${fitted}°: press Fit bent sub`;
+  setText("bent-reason", note);
 }
 
 function escapeHtml(s) {
@@ -227,8 +277,20 @@ setInterval(() => {
 }, 1000);
 
 // ------------------------------------------------------------------ actions
-async function post(path, body) {
+function showToast(text, good) {
   const toast = $("toast");
+  toast.textContent = text;
+  toast.className = "toast " + (good ? "good" : "bad");
+  clearTimeout(toastTimer);
+  toastTimer = setTimeout(() => {
+    toast.textContent = "";
+    toast.className = "toast";
+  }, good ? TOAST_OK_MS : TOAST_REFUSED_MS);
+}
+
+// POST an action; the reply (or the reason it was refused) is shown on the page. Returns the
+// reply's JSON, or null when there was no answer.
+async function post(path, body) {
   try {
     const r = await fetch(`/api/actions/${path}`, {
       method: "POST",
@@ -236,12 +298,21 @@ async function post(path, body) {
       body: body === undefined ? undefined : JSON.stringify(body),
     });
     const j = await r.json();
-    toast.textContent = r.ok ? j.message : `refused: ${j.detail || j.message}`;
-    toast.className = "toast " + (r.ok ? "good" : "bad");
+    showToast(r.ok ? j.message : `refused: ${j.detail || j.message}`, r.ok);
+    if (j.status) renderControls(j.status);
+    return j;
   } catch (e) {
-    toast.textContent = `no answer: ${e}`;
-    toast.className = "toast bad";
+    showToast(`no answer: ${e}`, false);
+    return null;
   }
+}
+
+async function fitBent() {
+  const value = $("bent").value;
+  bentPick = { value, at: Date.now() };
+  await post("bent-angle", { bent_angle_deg: Number(value) });
+  bentPick = null; // fitted or refused: the select shows what is fitted from now on
+  if (last) renderControls(last.status);
 }
 
 function wire() {
@@ -249,7 +320,11 @@ function wire() {
   $("btn-run").onclick = () => post($("btn-run").dataset.action || "pause");
   $("btn-reset").onclick = () => post("reset", {});
   $("speed").onchange = (e) => post("speed", { speed: Number(e.target.value) });
-  $("btn-bent").onclick = () => post("bent-angle", { bent_angle_deg: Number($("bent").value) });
+  $("bent").oninput = $("bent").onchange = (e) => {
+    bentPick = { value: e.target.value, at: Date.now() };
+    if (last) renderBent(last.status);
+  };
+  $("btn-bent").onclick = fitBent;
   // ticks of the dial
   const g = $("dial-ticks");
   for (let a = 0; a < 360; a += 15) {
