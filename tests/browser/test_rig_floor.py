@@ -8,55 +8,16 @@ Screenshots go to test-artifacts/ (or $DRILLTWIN_ARTIFACTS).
 
 from __future__ import annotations
 
-import base64
-import os
-import tempfile
 import time
-from pathlib import Path
 
 import pytest
 
 from server.app import Settings
 from server.testing import LiveServer
 from sim_core.config import load_scenario
+from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromium
 
-CHROMIUM = "/usr/bin/chromium"
-ROOT = Path(__file__).resolve().parents[2]
-ARTIFACTS = Path(os.environ.get("DRILLTWIN_ARTIFACTS", ROOT / "test-artifacts"))
-ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.skipif(
-        not Path(CHROMIUM).exists(),
-        reason="needs Debian's chromium at /usr/bin/chromium (apt-get install chromium)",
-    ),
-]
-
-
-@pytest.fixture(scope="module")
-def browser_ctx():
-    sync_api = pytest.importorskip("playwright.sync_api", reason="needs playwright (pip)")
-    with sync_api.sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
-        ctx = p.chromium.launch_persistent_context(
-            profile,
-            executable_path=CHROMIUM,
-            headless=True,
-            args=ARGS,
-            viewport={"width": 1920, "height": 1080},
-        )
-        ctx.set_default_timeout(30_000)
-        yield ctx
-        ctx.close()
+pytestmark = needs_chromium
 
 
 @pytest.fixture(scope="module")
@@ -126,10 +87,6 @@ def test_viser_client_screenshot(browser_ctx, live):
         "document.body.innerText.includes('bent angle')", timeout=30_000, polling=250
     )
     time.sleep(5.0)  # the canvas fades in; let the software renderer draw a few frames
-    out = ARTIFACTS / "viser-scene.png"
-    # CDP capture: Playwright's own screenshot waits ~20 s for a quiet frame of a live WebGL page
-    cdp = browser_ctx.new_cdp_session(page)
-    png = base64.b64decode(cdp.send("Page.captureScreenshot", {"format": "png"})["data"])
-    out.write_bytes(png)
+    png = cdp_screenshot(browser_ctx, page, ARTIFACTS / "viser-scene.png")
     page.close()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 30_000  # a rendered scene
