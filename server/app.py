@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
+import uvicorn
 import yaml
 from fastapi import Body, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
@@ -51,6 +52,7 @@ from sim_core.config import Scenario, ScenarioError, load_scenario, scenario_fro
 
 log = logging.getLogger("drilltwin.server")
 FEED_KEEPALIVE_S = 10.0
+FEED_END = (-1, "")  # queued to every live-feed stream to end it (shutdown)
 
 
 @dataclass
@@ -157,6 +159,7 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.session = session
     app.state.settings = settings
+    app.state.feeds_ended = False
     app.add_exception_handler(RequestValidationError, _validation_error)
 
     def viser_port() -> int | None:
@@ -239,12 +242,14 @@ def create_app(settings: Settings) -> FastAPI:
             try:
                 seq0, payload = session.latest_pair
                 yield f"retry: 2000\nid: {seq0}\ndata: {payload}\n\n"
-                while True:
+                while not app.state.feeds_ended:
                     try:
                         seq, payload = await asyncio.wait_for(sub.queue.get(), FEED_KEEPALIVE_S)
                     except TimeoutError:
                         yield ": keep-alive\n\n"
                         continue
+                    if (seq, payload) == FEED_END:
+                        return
                     if seq > seq0:
                         yield f"id: {seq}\ndata: {payload}\n\n"
             finally:
@@ -385,6 +390,27 @@ def create_app(settings: Settings) -> FastAPI:
     return app
 
 
+def end_feeds(app: FastAPI) -> None:
+    """End every live-feed stream; call on the web server's event loop. An endless stream would
+    otherwise hold the server's graceful shutdown until its timeout (and an error in the log)."""
+    app.state.feeds_ended = True
+    for sub in list(app.state.session.hub.subscribers):
+        sub.put(FEED_END)
+
+
+class FeedEndingServer(uvicorn.Server):
+    """uvicorn's server that ends the live feeds as it starts to shut down (Ctrl-C, SIGTERM,
+    `should_exit`), so open connections finish inside the graceful-shutdown time."""
+
+    def __init__(self, config: uvicorn.Config, app: FastAPI):
+        super().__init__(config)
+        self.drilltwin_app = app
+
+    async def shutdown(self, sockets=None) -> None:
+        end_feeds(self.drilltwin_app)
+        await super().shutdown(sockets)
+
+
 def controllers_available() -> list[str]:
     """Directional controllers that can be used now (their modules import)."""
     from sim_core import control
@@ -482,7 +508,6 @@ def _port_free(host: str, port: int) -> bool:
 
 def serve(args) -> int:
     """`drilltwin serve`: returns an exit code (2 for bad input, with one message)."""
-    import uvicorn
 
     def fail(msg: str) -> int:
         print(f"drilltwin: error: {msg}", file=sys.stderr)
@@ -523,11 +548,8 @@ def serve(args) -> int:
         file=sys.stderr,
     )
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    uvicorn.run(
-        app,
-        host=args.host,
-        port=args.port,
-        log_level="warning",
-        timeout_graceful_shutdown=2,
+    config = uvicorn.Config(
+        app, host=args.host, port=args.port, log_level="warning", timeout_graceful_shutdown=2
     )
+    FeedEndingServer(config, app).run()
     return 0

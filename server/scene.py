@@ -39,6 +39,9 @@ PLOT_WINDOW_S = 150.0  # simulated seconds shown by the rolling plots
 PLOT_WINDOW_TICKS = int(PLOT_WINDOW_S / 0.1)  # samples kept (a scenario dt below 0.1 s shows less)
 PLOT_POINTS = 300
 PLOT_PERIOD_S = 0.2
+# Smallest y span a rolling plot shows (its unit): below it the plot holds a fixed range.
+MIN_SPAN = {"wob": 2.0, "rop": 0.5, "hm": 1.0, "td": 10.0}
+TIMELINE_MIN_S = 60.0  # the state timeline's x axis: 0 to this, doubled as the run goes on
 STATUS_PERIOD_S = 0.25
 MODES = [m.value for m in Mode]
 
@@ -47,6 +50,7 @@ C_REF = (40, 110, 230)
 C_TRUE = (220, 40, 40)
 C_EST = (20, 170, 90)
 C_TARGET = (255, 140, 0)
+C_AIM = (120, 180, 255)
 C_STEEL = (150, 155, 165)
 C_HOUSING = (200, 60, 40)
 C_BIT = (235, 190, 40)
@@ -62,6 +66,26 @@ _Z_TO_X = _wxyz(rot_y(math.pi / 2))  # viser cylinders run along local +z; ours 
 def _segments(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float32)
     return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def remove_all(handles: list) -> None:
+    """Remove scene nodes newest first: a child goes before its parent (removing a parent
+    removes its children, and removing a removed node again is an error)."""
+    for h in reversed(handles):
+        h.remove()
+
+
+def y_range(lo: float, hi: float, min_span: float) -> tuple[float, float] | None:
+    """A fixed y range for a plot whose data spans less than min_span, None to let the plot
+    scale itself. uPlot's own range collapses on near-constant data (a blank plot while ROP is
+    constant to 1e-9; tick labels "30 30 30" for WOB within a millinewton). The centre is
+    rounded to a quarter of min_span, so the range stays put while the value hovers, and the
+    range (2 × min_span wide) always holds the data."""
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi - lo >= min_span:
+        return None
+    step = min_span / 4.0
+    c = round((lo + hi) / 2.0 / step) * step
+    return (c - min_span, c + min_span)
 
 
 def thin(points: np.ndarray, n: int) -> np.ndarray:
@@ -84,10 +108,7 @@ class GrowingPath:
         self.n_points = 0
 
     def clear(self) -> None:
-        for h in self.nodes:
-            h.remove()
-        if self.tail_node is not None:
-            self.tail_node.remove()
+        remove_all(self.nodes + ([] if self.tail_node is None else [self.tail_node]))
         self.nodes, self.tail, self.tail_node, self.n_points = [], [], None, 0
 
     def add(self, p: np.ndarray) -> None:
@@ -131,8 +152,7 @@ class BHABody:
 
     def build(self, l1_m: float, l2_m: float, alpha_rad: float) -> None:
         sc = self.server.scene
-        for h in self.parts:
-            h.remove()
+        remove_all(self.parts)
         self.l1, self.l2 = l1_m, l2_m
         t, op = self.tint, self.opacity
         n = self.name
@@ -216,7 +236,7 @@ class Scene:
         self.bit_frame = sc.add_frame(
             "/bit_frame", axes_length=0.06, axes_radius=0.0025, origin_radius=0.004
         )
-        self.ref_point = sc.add_icosphere("/aim", radius=0.006, color=(120, 180, 255))
+        self.ref_point = sc.add_icosphere("/aim", radius=0.006, color=C_AIM)
         self._buf = {
             k: deque(maxlen=PLOT_WINDOW_TICKS) for k in ("t", "wob", "rop", "hm", "tdc", "td")
         }
@@ -227,8 +247,7 @@ class Scene:
     # ------------------------------------------------------------------ static geometry
     def new_run(self, twin: Twin) -> None:
         sc = self.server.scene
-        for h in self.static:
-            h.remove()
+        remove_all(self.static)
         self.static = []
         self.true_path.clear()
         self.est_path.clear()
@@ -381,6 +400,7 @@ class Scene:
     def _build_gui(self) -> None:
         gui = self.server.gui
         self.md_status = gui.add_markdown("**drilltwin** starting …")
+        gui.add_html(legend_html())
         with gui.add_folder("Run"):
             self.b_start = gui.add_button("Start", icon=viser.Icon.PLAYER_PLAY)
             self.b_pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
@@ -402,10 +422,12 @@ class Scene:
             self.b_scen = gui.add_button("Load scenario (new run)")
         with gui.add_folder("Plots"):
             # Rolling plots: x is seconds before now on a fixed range, so the client's x scale
-            # never has to follow a moving window; the timeline runs from 0 to now.
+            # never has to follow a moving window. y scales itself, except on near-constant
+            # data (see y_range). The timeline's x runs from 0 to a round time ahead of now,
+            # doubled when the run reaches it (the client pins an x range when it builds the
+            # chart: an open end would stay where it was when the client joined).
             window = PLOT_WINDOW_S
-            x = uplot.Scale(time=False, range=(-window, 0.0))
-            kw = {"scales": {"x": x}, "aspect": 2.2}
+            self._x_scale = uplot.Scale(time=False, range=(-window, 0.0))
             z = np.zeros(2)
             x0 = np.array([-window, 0.0])
 
@@ -417,7 +439,8 @@ class Scene:
                         *(uplot.Series(label=lab, stroke=col) for lab, col in series),
                     ),
                     title=title,
-                    **kw,
+                    scales={"x": self._x_scale},
+                    aspect=2.2,
                 )
 
             self.p_wob = rolling("WOB", ("WOB (N)", "orange"))
@@ -426,11 +449,13 @@ class Scene:
             self.p_td = rolling(
                 "Top-drive command", ("TD cmd (RPM)", "violet"), ("TD (RPM)", "gray")
             )
+            self._y_fixed: dict[str, tuple[float, float] | None] = dict.fromkeys(MIN_SPAN)
+            self._timeline_end = TIMELINE_MIN_S
             self.p_modes = gui.add_uplot(
                 (np.array([0.0, 1.0]), z),
                 (uplot.Series(label="t (s)"), uplot.Series(label="state #", stroke="yellow")),
                 title="State timeline",
-                scales={"x": uplot.Scale(time=False, range=(0.0, None))},
+                scales=self._timeline_scales(),
                 aspect=2.2,
             )
             gui.add_markdown(
@@ -577,14 +602,77 @@ class Scene:
 
         t = col("t")
         t = t - t[-1]
-        self.p_wob.data = (t, col("wob"))
-        self.p_rop.data = (t, col("rop"))
-        self.p_hm.data = (t, col("hm"))
-        self.p_td.data = (t, col("tdc"), col("td"))
+        series = {
+            "wob": (col("wob"),),
+            "rop": (col("rop"),),
+            "hm": (col("hm"),),
+            "td": (col("tdc"), col("td")),
+        }
+        handles = {"wob": self.p_wob, "rop": self.p_rop, "hm": self.p_hm, "td": self.p_td}
+        for k, ys in series.items():
+            self._set_y_range(k, handles[k], ys)
+            handles[k].data = (t, *ys)
         xs, ys = [0.0], [0]
         for tr in twin.supervisor.transitions:
             xs += [tr.t_s, tr.t_s]
             ys += [ys[-1], MODES.index(tr.to_mode)]
-        xs.append(float(twin.t))
+        xs.append(max(float(twin.t), xs[-1] + 0.1))
         ys.append(ys[-1])
+        end = timeline_end(xs[-1])
+        if end != self._timeline_end:
+            self._timeline_end = end
+            self.p_modes.scales = self._timeline_scales()
         self.p_modes.data = (np.array(xs), np.array(ys, dtype=float))
+
+    def _timeline_scales(self) -> dict:
+        return {
+            "x": uplot.Scale(time=False, range=(0.0, self._timeline_end)),
+            "y": uplot.Scale(range=(-0.5, len(MODES) - 0.5)),
+        }
+
+    def _set_y_range(self, key: str, handle, ys: tuple[np.ndarray, ...]) -> None:
+        """Fix the plot's y range while its data is near-constant, free it otherwise (a change
+        of range rebuilds the chart on the client, so it is sent only when it changes)."""
+        finite = np.concatenate(ys)
+        finite = finite[np.isfinite(finite)]
+        want = None if finite.size == 0 else y_range(finite.min(), finite.max(), MIN_SPAN[key])
+        if want == self._y_fixed[key]:
+            return
+        self._y_fixed[key] = want
+        scales = {"x": self._x_scale}
+        if want is not None:
+            scales["y"] = uplot.Scale(range=want)
+        handle.scales = scales
+
+
+def timeline_end(t_s: float) -> float:
+    """End of the state timeline's x axis for a run at t_s: TIMELINE_MIN_S doubled until > t_s."""
+    end = TIMELINE_MIN_S
+    while end <= t_s:
+        end *= 2.0
+    return end
+
+
+def legend_html() -> str:
+    """The colours of the 3-D view, from the same constants the scene draws with."""
+
+    def swatch(rgb, label: str, round_: bool = False) -> str:
+        shape = (
+            "width:0.8em;height:0.8em;border-radius:50%" if round_ else "width:1.8em;height:0.3em"
+        )
+        return (
+            f'<span style="display:inline-flex;align-items:center;gap:0.4em;margin-right:0.9em">'
+            f'<span style="display:inline-block;{shape};background:rgb{tuple(rgb)}"></span>'
+            f"{label}</span>"
+        )
+
+    items = [
+        swatch(C_TRUE, "true path (simulation; the solid BHA)"),
+        swatch(C_EST, "estimated path (EKF; the see-through green BHA)"),
+        swatch(C_REF, "reference path"),
+        swatch(C_TARGET, "targets", round_=True),
+        swatch(C_AIM, "aim point of the controller", round_=True),
+    ]
+    return (
+        '<div style="font-size:0.8em;line-height:1.8;padding:0 0.6em">' + "".join(items) + "</div>"
+    )

@@ -14,7 +14,7 @@ import time
 
 import uvicorn
 
-from server.app import Settings, create_app
+from server.app import FeedEndingServer, Settings, create_app
 
 
 class LiveServer:
@@ -30,7 +30,7 @@ class LiveServer:
             timeout_graceful_shutdown=1,
             lifespan="on",
         )
-        self.server = uvicorn.Server(config)
+        self.server = FeedEndingServer(config, self.app)
         self.thread = threading.Thread(target=self.server.run, name="uvicorn", daemon=True)
         self.startup_timeout_s = startup_timeout_s
         self.port: int | None = None
