@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 
+import httpx
 import pytest
 
 from server.app import Settings
@@ -76,9 +77,20 @@ def test_rig_floor_live_numbers_and_jam_recovery(browser_ctx, live):
     page.close()
 
 
-def test_viser_client_screenshot(browser_ctx, live):
+# Every uPlot chart of the panel (viser's own test hook): title, scales, the x data's ends.
+CHARTS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(({ chart }) => ({
+  title: chart.root.querySelector('.u-title')?.textContent,
+  scales: Object.fromEntries(Object.entries(chart.scales).map(([k, s]) => [k, [s.min, s.max]])),
+  x: [chart.data[0][0], chart.data[0][chart.data[0].length - 1]],
+}))"""
+
+
+def test_viser_client_screenshot_legend_plots_and_a_clean_console(browser_ctx, live):
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page = browser_ctx.new_page()
+    console: list[str] = []
+    page.on("console", lambda m: console.append(f"{m.type}: {m.text}"))
+    page.on("pageerror", lambda e: console.append(f"pageerror: {e}"))
     page.goto(f"http://127.0.0.1:{live.viser_port}/")
     page.wait_for_selector("canvas", timeout=30_000)
     # the panel's status text is there: the client is connected and has the scene state
@@ -88,5 +100,26 @@ def test_viser_client_screenshot(browser_ctx, live):
     )
     time.sleep(5.0)  # the canvas fades in; let the software renderer draw a few frames
     png = cdp_screenshot(browser_ctx, page, ARTIFACTS / "viser-scene.png")
-    page.close()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 30_000  # a rendered scene
+    text = page.inner_text("body")
+    for words in ("true path", "estimated path", "reference path", "targets"):
+        assert words in text, words
+
+    # a new run while the client watches, then the plots a few seconds into it
+    assert httpx.post(f"{live.url}/api/actions/reset", json={}, timeout=30).status_code == 200
+    time.sleep(6.0)
+    charts = page.evaluate(CHARTS)
+    assert {c["title"] for c in charts} >= {"WOB", "ROP", "State timeline"}, charts
+    for c in charts:
+        for key, (lo, hi) in c["scales"].items():
+            assert lo is not None and hi is not None and lo < hi, (c["title"], key, lo, hi)
+    timeline = next(c for c in charts if c["title"] == "State timeline")
+    assert timeline["scales"]["x"][0] <= 0.0 and timeline["x"][1] <= timeline["scales"]["x"][1]
+    page.evaluate(
+        "Object.values(window.__viserTestpoints.uplots).at(-1).chart.root.scrollIntoView()"
+    )
+    time.sleep(1.0)
+    cdp_screenshot(browser_ctx, page, ARTIFACTS / "viser-plots.png")
+    page.close()
+    bad = [m for m in console if "Invalid array length" in m or m.startswith("pageerror")]
+    assert not bad, bad
