@@ -1,12 +1,11 @@
 """The rig-floor page at the screens it must work on, and its controls, in real headless Chromium.
 
-At 1280×800, 1920×1080 and a 1024×768 tablet: no horizontal overflow, the dial, the alarms, the
-run state, the feed indicator and the toast inside the viewport, the whole safety-alarm text
-shown (not cut by an ellipsis), the mode title clear of the clock, the target rows above the
-footer. The bent-angle pick survives feed messages and is the angle fitted; a refused action's
-reason is on the page, not only in a tooltip; the toast clears itself.
-Screenshots go to test-artifacts/ (or $DRILLTWIN_ARTIFACTS).
-"""
+At 1280×800, 1920×1080, a 1024×768 tablet, 1280×720 and 4K: no horizontal overflow, the dial,
+the alarms, the run state, the feed indicator and the toast inside the viewport, the whole
+safety-alarm text shown (not cut by an ellipsis), the mode title clear of the clock, the target
+rows above the footer. The bent-angle pick survives feed messages and is the angle fitted; a
+refused action's reason is on the page, not only in a tooltip; the toast clears itself.
+Screenshots go to test-artifacts/ (or $DRILLTWIN_ARTIFACTS)."""
 
 from __future__ import annotations
 
@@ -22,7 +21,7 @@ from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromi
 
 pytestmark = needs_chromium
 
-SIZES = [(1280, 800), (1920, 1080), (1024, 768)]
+SIZES = [(1280, 800), (1920, 1080), (1024, 768), (1280, 720), (3840, 2160)]
 
 # Where the page's parts are, in CSS pixels of the viewport.
 MEASURE = """() => {
