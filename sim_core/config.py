@@ -204,6 +204,14 @@ class MPCConfig(_Strict):
         "sqp", description="NMPC: Gauss–Newton SQP with a line search (max_iter) or ipopt"
     )
     max_iter: int = Field(3, ge=1, le=200, description="NMPC SQP iterations per step (1: RTI)")
+    nmpc_qp: Literal["condensed", "sparse"] = Field(
+        "condensed",
+        description="NMPC SQP: the QP with the state steps eliminated (dense, small) or the "
+        "sparse multiple-shooting QP (qrqp)",
+    )
+    nmpc_qp_solver: Literal["qpoases", "daqp", "qrqp"] = Field(
+        "qpoases", description="NMPC: solver of the condensed QP"
+    )
     time_budget_s: float = Field(0.1, gt=0.0, description="later solves fall back to the PID")
     wob_control: Literal["mpc", "pid"] = Field("mpc", description="who commands the HM")
 

@@ -6,6 +6,10 @@ w_pos on the position-rate channels, i.e. a two-sided spectral density (units²/
 variance w/dt added to the rate over a step of dt adds N(0, w·dt) to the state; the noise acts
 only while the bit is drilling (ROP > 0), since it stands for the rock's effect on the hole.
 
+The Euler step runs in the kernel `kernels.euler_kernel()` generated from `model.derivative`
+(numba-compiled) when numba is available, or through `model.derivative` itself (the pure path);
+both give the same numbers (tested per tick), and `Plant.kernel` says which ran.
+
 Beyond the 7 states the plant keeps the hoisting-motor position p_hm and the drilled length
 l_drilled (both measured depth, m, positive down, 0 where the bit first tags the rock); the
 load cell is the spring P_wob = max(0, K_wc·(p_hm − l_drilled)) (eq. 6.17).
@@ -19,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_core.config import Scenario
+from sim_core.kernels import euler_kernel, param_vector
 from sim_core.model import ModelParams, derivative, hoist_speed_m_s, load_cell_wob
 
 
@@ -55,13 +60,28 @@ def _slew(current: float, target: float, rate: float, dt: float) -> float:
 
 
 class Plant:
-    """Truth integration of the rig for one scenario; `step(command)` advances by dt."""
+    """Truth integration of the rig for one scenario; `step(command)` advances by dt.
 
-    def __init__(self, scenario: Scenario, rng: np.random.Generator, params: ModelParams):
+    `fast=False` takes the pure path (`model.derivative`) even when the compiled kernel exists.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        rng: np.random.Generator,
+        params: ModelParams,
+        fast: bool = True,
+    ):
         self.sc = scenario
         self.params = params
         self.rng = rng
         self.dt = scenario.dt_s
+        self._euler = euler_kernel() if fast else None
+        self.kernel = "python" if self._euler is None else "numba"
+        self._theta_for: ModelParams | None = None
+        self._theta = np.zeros(0)
+        self._u = np.zeros(2)
+        self._rop_dt = np.array([0.0, self.dt])
         self.reset()
 
     def reset(self) -> None:
@@ -118,8 +138,7 @@ class Plant:
         # the bit cannot drill past where the string holds it
         self.rop = max(0.0, min(rop, (p_hm_next - self.l_drilled) / dt))
 
-        xdot = derivative(self.x, (self.td_rpm, self.hm_rpm), self.params, self.rop)
-        x = self.x + dt * xdot
+        x = self._euler_step()
         nz = self.sc.noise
         if self.rop > 0.0 and (nz.w_omega > 0.0 or nz.w_pos > 0.0):
             x[3:6] += self.rng.normal(0.0, math.sqrt(nz.w_omega * dt), 3)
@@ -130,6 +149,22 @@ class Plant:
         self.x = x
         self.td_angle += dt * self.td_rpm * 2.0 * math.pi / 60.0
         self.t += dt
+
+    def _euler_step(self) -> np.ndarray:
+        """x + dt·f(x, u, ROP): the compiled kernel, or the model itself (pure path)."""
+        if self._euler is None:
+            xdot = derivative(self.x, (self.td_rpm, self.hm_rpm), self.params, self.rop)
+            return self.x + self.dt * xdot
+        if self._theta_for is not self.params:
+            self._theta = param_vector(self.params)
+            self._theta_for = self.params
+        u, rd = self._u, self._rop_dt
+        u[0] = self.td_rpm
+        u[1] = self.hm_rpm
+        rd[0] = self.rop
+        x = np.empty(7)
+        self._euler(self.x, u, rd, self._theta, x)
+        return x
 
     def snapshot(self) -> PlantState:
         return PlantState(

@@ -13,7 +13,9 @@ ones, linearised at the warm start U₀ = the last solution shifted), so each st
     min ½·Uᵀ(JᵀJ + ρI)U + (Jᵀ(r₀ − J·U₀))ᵀU   s.t.  u_min ≤ u_k ≤ u_max
 
 with a QP solver through CasADi's `conic` (qrqp by default; osqp and qpoases selectable — see
-benchmarks/bench_mpc_speed.py for the measured times), warm-started from U₀.
+benchmarks/bench_mpc_speed.py for the measured times), warm-started from U₀. The model
+parameters are an input of the QP-data Function (read from the ParamStore at each solve), so a
+new bent angle reaches the controller without a rebuild.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from sim_core.control.mpc_common import (
     split_par,
     step_lengths,
 )
+from sim_core.kernels import param_vector, symbolic_params
 from sim_core.model import N_STATES
 
 _RHO = 1e-8  # Tikhonov term: keeps H positive definite
@@ -64,19 +67,20 @@ class LinearMPC(PredictiveController):
 
     def _build(self) -> None:
         cfg, n, c = self.cfg, self.n, self.c
-        self.model = discrete_model(self.params, cfg.substeps)
+        self.model = discrete_model(cfg.substeps)
         self.hs = step_lengths(cfg)
         nv = NU * c
         self.nv = nv
         U0 = ca.SX.sym("U0", nv)
         P = ca.SX.sym("p", n_par(n))
+        th, params = symbolic_params()
         x_lin = ca.SX.sym("x_lin", N_STATES)
         u_lin = ca.SX.sym("u_lin", NU)
         rop_lin = ca.SX.sym("rop_lin")
         # the linearisation, one per distinct step length: (F(x̄, ū), A, B) at (x̄, ū)
         lins = {}
         for h in (cfg.ts_s, cfg.tail_step_s):
-            xn = rk4_step(x_lin, u_lin, self.params, rop_lin, h, cfg.substeps)
+            xn = rk4_step(x_lin, u_lin, params, rop_lin, h, cfg.substeps)
             lins[h] = (xn, ca.jacobian(xn, x_lin), ca.jacobian(xn, u_lin))
         par = split_par(P, n)
         # the condensed prediction is affine in U: r(U) = r(U₀) + J·(U − U₀) for all terms but
@@ -90,7 +94,7 @@ class LinearMPC(PredictiveController):
             u = move_for_step(us, k)
             x = f_lin + ca.mtimes(A, x - x_lin) + ca.mtimes(B, u - u_lin)
             xs.append(x)
-        r = residuals(xs, us, par, cfg, self.params, self.sc)
+        r = residuals(xs, us, par, cfg, params, self.sc)
         J = ca.jacobian(r, U)
         r0, J0 = ca.substitute([r, J], [U], [U0])
         H = ca.mtimes(J0.T, J0) + _RHO * ca.SX.eye(nv)
@@ -99,9 +103,9 @@ class LinearMPC(PredictiveController):
         self.qp_data = NzBuffer(
             ca.Function(
                 "mpc_qp_data",
-                [U0, P, x_lin, u_lin, rop_lin],
+                [U0, P, x_lin, u_lin, rop_lin, th],
                 [ca.densify(H), g],
-                ["U0", "p", "x_lin", "u_lin", "rop"],
+                ["U0", "p", "x_lin", "u_lin", "rop", "theta"],
                 ["h", "g"],
             )
         )
@@ -124,7 +128,7 @@ class LinearMPC(PredictiveController):
 
     def linearisation(self, x: np.ndarray, u: np.ndarray, rop: float, h: float):
         """(F(x, u), A, B) of the discrete prediction model (step h s) at (x, u)."""
-        xn, a, b = self.model(x, u, rop, h)
+        xn, a, b = self.model(x, u, rop, h, param_vector(self.params))
         return np.array(xn).ravel(), np.array(a), np.array(b)
 
     def _solve(self, data: StepData) -> SolveResult:
@@ -148,6 +152,7 @@ class LinearMPC(PredictiveController):
         qd.args[2][:] = self.lin[0]
         qd.args[3][:] = self.lin[1]
         qd.args[4][:] = self.lin[2]
+        qd.args[5][:] = param_vector(self.params)
         h, g = qd()
         qp.arg("h")[:] = h
         qp.arg("g")[:] = g
@@ -166,8 +171,8 @@ class LinearMPC(PredictiveController):
         self.U = None
 
 
-def _factory(sc, params, simple):
-    return LinearMPC(sc, params, simple)
+def _factory(sc, store, simple):
+    return LinearMPC(sc, store, simple)
 
 
 def _register() -> None:

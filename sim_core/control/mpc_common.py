@@ -54,7 +54,8 @@ from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.control.directional_pid import DirectionalPID
 from sim_core.control.simple import SimpleOperations
 from sim_core.frames import bit_direction_ic, inertial_to_control, unwrap_near
-from sim_core.model import N_STATES, ModelParams, derivative
+from sim_core.kernels import symbolic_params
+from sim_core.model import N_STATES, ModelParams, ParamStore, derivative
 from sim_core.plant import Command
 from sim_core.units import RPM_TO_RAD_S
 
@@ -89,19 +90,20 @@ def rk4_step(x, u, params: ModelParams, rop_m_s, ts: float, substeps: int):
     return x
 
 
-def discrete_model(params: ModelParams, substeps: int) -> ca.Function:
-    """CasADi Function F(x, u, rop, h) → (x⁺, ∂x⁺/∂x, ∂x⁺/∂u): a step of length h (s) and its
-    linearisation."""
+def discrete_model(substeps: int) -> ca.Function:
+    """CasADi Function F(x, u, rop, h, theta) → (x⁺, ∂x⁺/∂x, ∂x⁺/∂u): a step of length h (s)
+    and its linearisation; theta = `param_vector(params)`."""
     x = ca.SX.sym("x", N_STATES)
     u = ca.SX.sym("u", NU)
     rop = ca.SX.sym("rop")
     h = ca.SX.sym("h")
+    th, params = symbolic_params()
     xn = rk4_step(x, u, params, rop, h, substeps)
     return ca.Function(
         "discrete_model",
-        [x, u, rop, h],
+        [x, u, rop, h, th],
         [xn, ca.jacobian(xn, x), ca.jacobian(xn, u)],
-        ["x", "u", "rop", "h"],
+        ["x", "u", "rop", "h", "theta"],
         ["xn", "A", "B"],
     )
 
@@ -184,7 +186,8 @@ def _smooth_pos(v, eps: float):
 def residuals(xs: list, us: list, par: dict, cfg: MPCConfig, params: ModelParams, sc: Scenario):
     """Least-squares residual vector of the objective for states x_1…x_N and moves u_0…u_{c−1}.
 
-    xs: N predicted states (CasADi columns), us: c moves. See the module docstring.
+    xs: N predicted states (CasADi columns), us: c moves; `params` may hold symbols
+    (`symbolic_params`). See the module docstring.
     """
     ell = cfg.position_scale_m
     res = []
@@ -299,17 +302,18 @@ class SolveResult:
 class PredictiveController:
     """Shared step logic of the MPC and the NMPC (see the module docstring).
 
-    Subclasses build their solver in `_build()` and solve in `_solve(data) -> SolveResult`.
+    Subclasses build their solver in `_build()` (once: the model parameters are an input of
+    its functions, read from the store at every solve) and solve in `_solve(data)`.
     """
 
     name = "predictive"
 
-    def __init__(self, sc: Scenario, params: ModelParams, simple: SimpleOperations):
+    def __init__(self, sc: Scenario, store: ParamStore | ModelParams, simple: SimpleOperations):
         self.sc = sc
+        self.store = store if isinstance(store, ParamStore) else ParamStore(store)
         self.cfg: MPCConfig = sc.controller.mpc
         self.simple = simple
-        self.inner = DirectionalPID(sc, params, simple)
-        self.params = params
+        self.inner = DirectionalPID(sc, self.store.params, simple)
         self.lo, self.hi = input_bounds(self.cfg, sc)
         self.c = min(self.cfg.control_horizon, self.cfg.prediction_horizon)
         self.n = self.cfg.prediction_horizon
@@ -317,12 +321,17 @@ class PredictiveController:
         self.fail_pending_s: float | None = None
         self.reset()
 
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (the store's)."""
+        return self.store.params
+
     # -- interface
     def set_params(self, params: ModelParams) -> None:
-        self.params = params
+        """For a caller that holds no store: put `params` in this controller's store (no rebuild,
+        the solver reads them at the next solve)."""
+        self.store.set(params)
         self.inner.set_params(params)
-        self._build()
-        self.reset()
 
     def reset(self) -> None:
         self.inner.reset()

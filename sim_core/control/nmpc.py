@@ -43,6 +43,7 @@ from sim_core.control.mpc_common import (
     split_par,
     step_lengths,
 )
+from sim_core.kernels import param_vector, symbolic_params
 from sim_core.model import N_STATES
 from sim_core.units import RPM_TO_RAD_S
 
@@ -65,6 +66,7 @@ class NMPC(PredictiveController):
         U = ca.SX.sym("U", NU, c)
         S = ca.SX.sym("S", n)
         P = ca.SX.sym("p", n_par(n))
+        th, params = symbolic_params()
         par = split_par(P, n)
         us = [U[:, j] for j in range(c)]
         xs = [X[:, k] for k in range(n)]
@@ -73,18 +75,65 @@ class NMPC(PredictiveController):
         x_prev = par["x0"]
         for k in range(n):
             u = move_for_step(us, k)
-            g_dyn.append(xs[k] - rk4_step(x_prev, u, self.params, par["rop"], hs[k], cfg.substeps))
+            g_dyn.append(xs[k] - rk4_step(x_prev, u, params, par["rop"], hs[k], cfg.substeps))
             x_prev = xs[k]
         wob = X[6, :].T
         g_band = ca.vertcat(wob + S, wob - S)  # ≥ wob_min, ≤ wob_max
         g = ca.vertcat(*g_dyn, g_band)
         w = ca.vertcat(ca.vec(X), ca.vec(U), S)
-        r = residuals(xs, us, par, cfg, self.params, self.sc)
+        r = residuals(xs, us, par, cfg, params, self.sc)
         lin_cost = cfg.w_wob_band * ca.sum1(S) + 0.5 * _SLACK_REG * ca.sumsqr(S)
+        f = 0.5 * ca.sumsqr(r) + lin_cost
         self.nw = w.shape[0]
         self.ng = g.shape[0]
         self.n_dyn = nx * n
-        # bounds
+        self._bounds()
+        if cfg.nlp_solver == "ipopt":
+            self.solver = ca.nlpsol(
+                "nmpc",
+                "ipopt",
+                {"x": w, "p": ca.vertcat(P, th), "f": f, "g": g},
+                {
+                    "ipopt": {
+                        "print_level": 0,
+                        "max_iter": 30,
+                        "tol": 1e-6,
+                        "acceptable_tol": 1e-4,
+                        "acceptable_iter": 3,
+                        "warm_start_init_point": "yes",
+                        "mu_init": 1e-4,
+                    },
+                    "print_time": False,
+                    "expand": True,
+                },
+            )
+            return
+        Jr = ca.jacobian(r, w)
+        H = ca.mtimes(Jr.T, Jr) + ca.hessian(lin_cost, w)[0]
+        H = H + _REG * ca.SX.eye(self.nw)
+        grad = ca.mtimes(Jr.T, r) + ca.gradient(lin_cost, w)
+        Jg = ca.jacobian(g, w)
+        self.merit_data = NzBuffer(
+            ca.Function("nmpc_merit", [w, P, th], [f, g], ["w", "p", "theta"], ["f", "g"])
+        )
+        if cfg.nmpc_qp == "sparse":
+            # one call per SQP iteration: the QP's data as nonzeros (the layout qrqp takes)
+            self.sqp_data = NzBuffer(
+                ca.Function(
+                    "nmpc_sqp",
+                    [w, P, th],
+                    [H, grad, g, Jg, f],
+                    ["w", "p", "theta"],
+                    ["h", "grad", "g", "a", "f"],
+                )
+            )
+            qp = ca.conic("nmpc_qp", "qrqp", {"h": H.sparsity(), "a": Jg.sparsity()}, QRQP_OPTS)
+            self.qp = NzBuffer(qp)
+        else:
+            self._build_condensed(w, P, th, r, Jr, grad, g, Jg, f)
+
+    def _bounds(self) -> None:
+        cfg, n, c, nx = self.cfg, self.n, self.c, N_STATES
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
         iu = nx * n
@@ -100,48 +149,88 @@ class NMPC(PredictiveController):
             [np.zeros(self.n_dyn), np.full(n, np.inf), np.full(n, cfg.wob_max_n)]
         )
         self.iu = iu
-        if cfg.nlp_solver == "ipopt":
-            f = 0.5 * ca.sumsqr(r) + lin_cost
-            self.solver = ca.nlpsol(
-                "nmpc",
-                "ipopt",
-                {"x": w, "p": P, "f": f, "g": g},
-                {
-                    "ipopt": {
-                        "print_level": 0,
-                        "max_iter": 30,
-                        "tol": 1e-6,
-                        "acceptable_tol": 1e-4,
-                        "acceptable_iter": 3,
-                        "warm_start_init_point": "yes",
-                        "mu_init": 1e-4,
-                    },
-                    "print_time": False,
-                    "expand": True,
-                },
+
+    def _build_condensed(self, w, P, th, r, Jr, grad, g, Jg, f) -> None:
+        """The QP with the state steps eliminated (condensed). The linearised shooting
+        constraints L·dX + J_z·dz + g_dyn = 0 (L = ∂g_dyn/∂X, unit lower block-bidiagonal) give
+        the state steps as an affine function of the move and slack steps, dX = T_x·dz + t_x,
+        so the QP is over dz (NU·c + N numbers) with the WOB band as its only general
+        constraints — the same QP as the sparse one, solved by a dense active-set solver.
+        The shooting constraints' multipliers (for the merit's penalty) follow from the
+        stationarity of the states' rows, Lᵀ·λ_dyn = −(H·dw + ∇f + J_bandᵀ·λ_band)_X, affine in
+        (dz, λ_band): λ_dyn = M_z·dz + M_b·λ_band + m_0. All of it is one CasADi Function (SX:
+        no small-matrix BLAS calls, whose threads stall on a busy machine)."""
+        nd, nw, nx, n = self.n_dyn, self.nw, N_STATES, self.n
+        nz = nw - nd
+        self.nz = nz
+        Jdyn = Jg[:nd, :]
+        blk = [Jdyn[nx * k : nx * (k + 1), nx * (k - 1) : nx * k] for k in range(1, n)]
+
+        def forward(rhs):  # L⁻¹·rhs by blocks (∂g_k/∂x_k = I, ∂g_k/∂x_{k−1} = blk[k−1])
+            out = [rhs[0:nx, :]]
+            for k in range(1, n):
+                out.append(rhs[nx * k : nx * (k + 1), :] - ca.mtimes(blk[k - 1], out[-1]))
+            return ca.vertcat(*out)
+
+        def backward(rhs):  # L⁻ᵀ·rhs
+            out = [rhs[nx * (n - 1) :, :]]
+            for k in range(n - 2, -1, -1):
+                out.insert(0, rhs[nx * k : nx * (k + 1), :] - ca.mtimes(blk[k].T, out[0]))
+            return ca.vertcat(*out)
+
+        tt = -forward(ca.horzcat(Jdyn[:, nd:], g[:nd]))
+        tx, t0 = tt[:, :nz], tt[:, nz]
+        jr_x = Jr[:, :nd]
+        jr_z = ca.mtimes(jr_x, tx) + Jr[:, nd:]
+        r_t = ca.mtimes(jr_x, t0)
+        s0 = NU * self.c
+        slack = ca.diag(ca.vertcat(ca.DM.zeros(s0), _SLACK_REG * ca.DM.ones(nz - s0)))
+        hc = ca.mtimes(jr_z.T, jr_z) + _REG * (ca.mtimes(tx.T, tx) + ca.DM.eye(nz)) + slack
+        gc = ca.mtimes(jr_z.T, r_t) + _REG * ca.mtimes(tx.T, t0)
+        gc = gc + ca.mtimes(tx.T, grad[:nd]) + grad[nd:]
+        jb = Jg[nd:, :]
+        jb_x = jb[:, :nd]
+        ac = ca.mtimes(jb_x, tx) + jb[:, nd:]
+        band0 = g[nd:] + ca.mtimes(jb_x, t0)
+        jrx_t = jr_x.T
+        m_z = -backward(ca.mtimes(jrx_t, jr_z) + _REG * tx)
+        m_b = -backward(jb_x.T)
+        m_0 = -backward(ca.mtimes(jrx_t, r_t) + _REG * t0 + grad[:nd])
+        outs = {
+            "h": hc,
+            "g_qp": gc,
+            "a": ac,
+            "band0": band0,
+            "tx": tx,
+            "t0": t0,
+            "grad": grad,
+            "g": g,
+            "f": f,
+            "m_z": m_z,
+            "m_b": m_b,
+            "m_0": m_0,
+        }
+        fn = ca.Function(
+            "nmpc_sqp_condensed",
+            [w, P, th],
+            [ca.densify(v) for v in outs.values()],
+            ["w", "p", "theta"],
+            list(outs),
+        )
+        self.sqp_data = NzBuffer(fn)
+        sd = self.sqp_data
+        self._views = {
+            k: sd.out(k).reshape(fn.size_out(k), order="F") for k in ("tx", "m_z", "m_b")
+        }
+        solver = self.cfg.nmpc_qp_solver
+        self.qp = NzBuffer(
+            ca.conic(
+                "nmpc_qp",
+                solver,
+                {"h": ca.Sparsity.dense(nz, nz), "a": ca.Sparsity.dense(2 * n, nz)},
+                _dense_qp_opts(solver),
             )
-        else:
-            f = 0.5 * ca.sumsqr(r) + lin_cost
-            Jr = ca.jacobian(r, w)
-            H = ca.mtimes(Jr.T, Jr) + ca.hessian(lin_cost, w)[0]
-            H = H + _REG * ca.SX.eye(self.nw)
-            grad = ca.mtimes(Jr.T, r) + ca.gradient(lin_cost, w)
-            Jg = ca.jacobian(g, w)
-            # one call per SQP iteration: the QP's data as nonzeros (the layout qrqp takes)
-            self.sqp_data = NzBuffer(
-                ca.Function(
-                    "nmpc_sqp",
-                    [w, P],
-                    [H, grad, g, Jg, f],
-                    ["w", "p"],
-                    ["h", "grad", "g", "a", "f"],
-                )
-            )
-            self.merit_data = NzBuffer(
-                ca.Function("nmpc_merit", [w, P], [f, g], ["w", "p"], ["f", "g"])
-            )
-            qp = ca.conic("nmpc_qp", "qrqp", {"h": H.sparsity(), "a": Jg.sparsity()}, QRQP_OPTS)
-            self.qp = NzBuffer(qp)
+        )
 
     def _reset_solver(self) -> None:
         self.w = None
@@ -171,46 +260,28 @@ class NMPC(PredictiveController):
         return np.concatenate([np.ravel(X), np.tile(u, c), np.zeros(n)])
 
     def _sqp(self, w: np.ndarray, p: np.ndarray):
-        """Gauss–Newton SQP from w: each QP solved by qrqp, an Armijo backtracking line search
-        on the ℓ1 merit f + μ·‖constraint violation‖₁ (μ above the largest multiplier), until
-        the predicted decrease is below `_TOL_DEC` with the constraints met, or `max_iter`."""
-        sd, md, qp = self.sqp_data, self.merit_data, self.qp
-        sd.arg("p")[:] = p
+        """Gauss–Newton SQP from w: each QP (sparse or condensed), an Armijo backtracking line
+        search on the ℓ1 merit f + μ·‖constraint violation‖₁ (μ above the largest multiplier),
+        until the predicted decrease is below `_TOL_DEC` with the constraints met, or
+        `max_iter`."""
+        th = param_vector(self.params)
+        md = self.merit_data
+        self.sqp_data.arg("p")[:] = p
+        self.sqp_data.arg("theta")[:] = th
         md.arg("p")[:] = p
-        qh, qg, qa = qp.arg("h"), qp.arg("g"), qp.arg("a")
-        qlba, quba, qlbx, qubx = qp.arg("lba"), qp.arg("uba"), qp.arg("lbx"), qp.arg("ubx")
-        qx, qlam_a, qlam_x = qp.out("x"), qp.out("lam_a"), qp.out("lam_x")
-        # the QP's active set carries over from the last QP (iteration or solve)
-        qp.arg("lam_a0")[:] = qlam_a
-        qp.arg("lam_x0")[:] = qlam_x
+        md.arg("theta")[:] = th
+        qp_step = self._qp_step_sparse if self.cfg.nmpc_qp == "sparse" else self._qp_step_condensed
         lbg, ubg = self.lbg, self.ubg
         mu = 0.0
         status, iters = "max_iter", 0
         for it in range(self.cfg.max_iter):
-            sd.arg("w")[:] = w
-            h, grad, gv, a, fv = sd()
-            f0 = float(fv[0])
-            qh[:] = h
-            qg[:] = grad
-            qa[:] = a
-            qlba[:] = lbg - gv
-            quba[:] = ubg - gv
-            qlbx[:] = self.lbw - w
-            qubx[:] = self.ubw - w
-            qp()
-            if not qp.stats().get("success", False):  # retry from an empty active set
-                qp.arg("lam_a0")[:] = 0.0
-                qp.arg("lam_x0")[:] = 0.0
-                qp()
-            qp.arg("lam_a0")[:] = qlam_a
-            qp.arg("lam_x0")[:] = qlam_x
+            step = qp_step(w)
             iters = it + 1
-            st = qp.stats()
-            if not st.get("success", False):
-                return SolveResult(False, np.zeros(NU), f"qp:{st.get('return_status', '')}", iters)
-            dw = qx.copy()
+            if isinstance(step, str):
+                return SolveResult(False, np.zeros(NU), f"qp:{step}", iters)
+            dw, grad, gv, f0, lam_max = step
             viol0 = _violation(gv, lbg, ubg)
-            mu = max(mu, 1.1 * float(np.max(np.abs(qlam_a), initial=0.0)))
+            mu = max(mu, 1.1 * lam_max)
             dec = float(grad @ dw) - mu * viol0  # directional derivative of the merit
             if -dec <= _TOL_DEC * (1.0 + abs(f0)) and viol0 <= _TOL_VIOL:
                 status = "solved"
@@ -228,6 +299,57 @@ class NMPC(PredictiveController):
             w = wt
         return w, status, iters
 
+    def _solve_qp(self) -> bool:
+        """Solve the QP warm-started from the last one's active set (retry from an empty one)."""
+        qp = self.qp
+        qp()
+        if not qp.stats().get("success", False):
+            qp.arg("lam_a0")[:] = 0.0
+            qp.arg("lam_x0")[:] = 0.0
+            qp()
+        qp.arg("lam_a0")[:] = qp.out("lam_a")
+        qp.arg("lam_x0")[:] = qp.out("lam_x")
+        return bool(qp.stats().get("success", False))
+
+    def _qp_step_sparse(self, w: np.ndarray):
+        """(dw, ∇f, g, f, max |λ_g|) of the sparse multiple-shooting QP at w, or its status."""
+        sd, qp = self.sqp_data, self.qp
+        sd.arg("w")[:] = w
+        h, grad, gv, a, fv = sd()
+        qp.arg("h")[:] = h
+        qp.arg("g")[:] = grad
+        qp.arg("a")[:] = a
+        qp.arg("lba")[:] = self.lbg - gv
+        qp.arg("uba")[:] = self.ubg - gv
+        qp.arg("lbx")[:] = self.lbw - w
+        qp.arg("ubx")[:] = self.ubw - w
+        if not self._solve_qp():
+            return str(qp.stats().get("return_status", ""))
+        lam = qp.out("lam_a")
+        return qp.out("x").copy(), grad, gv, float(fv[0]), float(np.max(np.abs(lam), initial=0.0))
+
+    def _qp_step_condensed(self, w: np.ndarray):
+        """(dw, ∇f, g, f, max |λ_g|) of the condensed QP at w (see `_build_condensed`)."""
+        sd, qp, nd, iu = self.sqp_data, self.qp, self.n_dyn, self.iu
+        sd.arg("w")[:] = w
+        hc, gc, ac, band0, _, t0, grad, gv, fv, _, _, m0 = sd()
+        qp.arg("h")[:] = hc
+        qp.arg("g")[:] = gc
+        qp.arg("a")[:] = ac
+        qp.arg("lba")[:] = self.lbg[nd:] - band0
+        qp.arg("uba")[:] = self.ubg[nd:] - band0
+        qp.arg("lbx")[:] = self.lbw[iu:] - w[iu:]
+        qp.arg("ubx")[:] = self.ubw[iu:] - w[iu:]
+        if not self._solve_qp():
+            return str(qp.stats().get("return_status", ""))
+        v = self._views
+        dz = qp.out("x")
+        lam_band = qp.out("lam_a")
+        dw = np.concatenate([v["tx"].dot(dz) + t0, dz])
+        lam_dyn = v["m_z"].dot(dz) + v["m_b"].dot(lam_band) + m0
+        lam_max = max(float(np.max(np.abs(lam_dyn))), float(np.max(np.abs(lam_band))))
+        return dw, grad, gv, float(fv[0]), lam_max
+
     def _solve(self, data: StepData) -> SolveResult:
         p = data.vector()
         w = self._initial_guess(data)
@@ -235,7 +357,7 @@ class NMPC(PredictiveController):
         if self.cfg.nlp_solver == "ipopt":
             args = {
                 "x0": w,
-                "p": p,
+                "p": np.concatenate([p, param_vector(self.params)]),
                 "lbx": self.lbw,
                 "ubx": self.ubw,
                 "lbg": self.lbg,
@@ -273,12 +395,20 @@ class NMPC(PredictiveController):
         return SolveResult(True, u0, status, iters, phi_next)
 
 
+def _dense_qp_opts(solver: str) -> dict:
+    if solver == "qpoases":
+        return {"printLevel": "none", "sparse": False, "error_on_fail": False}
+    if solver == "daqp":
+        return {"error_on_fail": False}
+    return QRQP_OPTS
+
+
 def _violation(gv: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
     return float(np.sum(np.maximum(lbg - gv, 0.0)) + np.sum(np.maximum(gv - ubg, 0.0)))
 
 
-def _factory(sc, params, simple):
-    return NMPC(sc, params, simple)
+def _factory(sc, store, simple):
+    return NMPC(sc, store, simple)
 
 
 def _register() -> None:
