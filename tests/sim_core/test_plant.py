@@ -12,7 +12,6 @@ from sim_core import kernels
 from sim_core.twin import Twin
 from tests.conftest import _load
 
-
 TRUTH = [
     "true_x_m",
     "true_y_m",
