@@ -1,45 +1,110 @@
-"""Speed of the MPC, the NMPC and the NMPC path planner (SPEC §7; aims of the MPC issue:
-NMPC median ≤ 3 ms, p95 ≤ 10 ms per step; MPC median ≤ 1 ms; a full S3 run with NMPC ≥ 200×
-real time; the plan ≤ 1 s).
+"""Speed of the MPC, the NMPC and the NMPC path planner (SPEC §7; aims: NMPC median ≤ 1 ms and
+p95 ≤ 3 ms a solve at horizon ≥ 10, a full S3 run with NMPC ≥ 1,000× real time, steering no
+worse).
 
-    python benchmarks/bench_mpc_speed.py [--horizons 10 20] [--seed 1]
+    python benchmarks/bench_mpc_speed.py [--horizons 10 20] [--seed 1] [--codegen]
 
-For each controller setting: one full S3 noisy run (NMPC path), per-step solve time median and
-p95 over the run's solves, the fallback count and the run's real-time factor (the whole loop:
-plant, EKF, supervisor, tracker and controller); for the MPC each QP solver (qrqp, osqp,
-qpoases); for the NMPC the default Gauss–Newton SQP (≤ 3 iterations), its real-time iteration
-(1 iteration) and ipopt.
-Printed figures, not a test.
+For each setting, one full S3 noisy run (NMPC path, the scenario `s3-noisy-nmpc-nmpc`): per-step
+solve time median and p95 over the run's solves, the fallback count, the run's real-time factor
+(the whole loop: plant, EKF, supervisor, tracker and controller) and the score. The NMPC rows
+are "before" (the sparse multiple-shooting QP by qrqp, ≤ 3 SQP iterations: the solver until
+this change) and "after" (the condensed QP by daqp, ≤ 3 iterations: the default now) measured in
+the same process, then the options: the condensed QP by qpOASES or qrqp, the real-time
+iteration (1 SQP iteration) and ipopt. `--codegen` also times CasADi's C code generation of the
+SQP's data Function compiled by gcc (-O1), against the same Function in CasADi's virtual
+machine. Printed figures, not a test; the machine is shared, so compare rows of one run.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
+import subprocess
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+BEFORE = {"nmpc_qp": "sparse", "max_iter": 3}
+AFTER = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 3}
 
 
-def run(kind: str, mpc: dict, seed: int) -> dict:
+def scenario(kind: str, mpc: dict):
     from sim_core.config import load_scenario
-    from sim_core.twin import Twin
 
     sc = load_scenario(ROOT / "scenarios" / f"s3-noisy-{kind}-nmpc.yaml")
     ctrl = sc.controller.model_copy(update={"mpc": sc.controller.mpc.model_copy(update=mpc)})
-    sc = sc.model_copy(update={"controller": ctrl})
-    tw = Twin(sc, seed=seed)
-    res = tw.run()
-    st = tw.directional.stats()
-    return {**st, **{k: res.summary[k] for k in ("score_actual", "fallbacks", "realtime_factor")}}
+    return sc.model_copy(update={"controller": ctrl})
+
+
+def run(kind: str, mpc: dict, seed: int) -> dict:
+    from sim_core.twin import Twin
+
+    res = Twin(scenario(kind, mpc), seed=seed).run()
+    # every solve of the run (the controller's own statistics restart at each directional entry)
+    t = np.array([r["solve_time_s"] for r in res.rows if r["solve_time_s"] > 0.0])
+    return {
+        "median_ms": 1e3 * float(np.median(t)),
+        "p95_ms": 1e3 * float(np.percentile(t, 95)),
+        "solves": len(t),
+        **{k: res.summary[k] for k in ("score_actual", "fallbacks", "realtime_factor")},
+    }
+
+
+def codegen(n: int) -> None:
+    """Generate C for the NMPC's SQP-data Function, compile it, compare its speed to the VM."""
+    import casadi as ca
+
+    from sim_core.control.mpc_common import NzBuffer
+    from sim_core.twin import Twin
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        print("codegen: no C compiler")
+        return
+    sc = scenario("nmpc", {**AFTER, "prediction_horizon": n, "control_horizon": min(5, n)})
+    vm = Twin(sc, seed=1).directional.sqp_data
+    fn = vm.fn
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "nmpc_sqp.c"
+        t0 = time.perf_counter()
+        fn.generate(str(src.name), {"with_header": False})
+        Path(src.name).replace(src)
+        t1 = time.perf_counter()
+        size_kb = src.stat().st_size // 1024
+        lib = Path(tmp) / "nmpc_sqp.so"
+        subprocess.run([cc, "-O1", "-shared", "-fPIC", str(src), "-o", str(lib)], check=True)
+        t2 = time.perf_counter()
+        comp = NzBuffer(ca.external(fn.name(), str(lib)))
+        rng = np.random.default_rng(0)
+        for buf in (vm, comp):
+            buf.args[0][:] = rng.normal(size=buf.args[0].size) * 0.01
+            buf.args[1][:] = 1.0
+            buf.args[2][:] = 0.5
+        times = {}
+        for name, buf in (("vm", vm), ("c", comp)):
+            buf()
+            t = []
+            for _ in range(200):
+                s = time.perf_counter()
+                buf()
+                t.append(time.perf_counter() - s)
+            times[name] = 1e6 * float(np.median(t))
+    print(
+        f"codegen N={n}: {fn.n_instructions()} SX instructions, C source "
+        f"{size_kb} kB, generate {t1 - t0:.1f} s, "
+        f"gcc -O1 {t2 - t1:.1f} s; one evaluation: VM {times['vm']:.0f} µs, "
+        f"compiled {times['c']:.0f} µs"
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--horizons", type=int, nargs="+", default=[10, 20])
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--codegen", action="store_true", help="also time C code generation")
     a = ap.parse_args()
 
     from sim_core.config import load_scenario
@@ -59,27 +124,44 @@ def main() -> None:
     )
     settings = []
     for n in a.horizons:
-        c = min(5, n)
-        for qp in ("qrqp", "osqp", "qpoases"):
-            settings.append(
-                ("mpc", {"prediction_horizon": n, "control_horizon": c, "qp_solver": qp})
-            )
-        base = {"prediction_horizon": n, "control_horizon": c}
-        settings.append(("nmpc", base))  # default: Gauss–Newton SQP, line search, ≤ 3 iterations
-        settings.append(("nmpc", {**base, "max_iter": 1}))  # real-time iteration
-        settings.append(("nmpc", {**base, "nlp_solver": "ipopt"}))
+        base = {"prediction_horizon": n, "control_horizon": min(5, n)}
+        settings += [
+            ("nmpc", "before: sparse QP, qrqp", {**base, **BEFORE}),
+            ("nmpc", "after: condensed QP, daqp", {**base, **AFTER}),
+        ]
+        if n == a.horizons[0]:
+            settings += [
+                ("nmpc", "condensed QP, qpOASES", {**base, **AFTER, "nmpc_qp_solver": "qpoases"}),
+                ("nmpc", "condensed QP, qrqp", {**base, **AFTER, "nmpc_qp_solver": "qrqp"}),
+                ("nmpc", "real-time iteration (condensed)", {**base, **AFTER, "max_iter": 1}),
+                ("nmpc", "ipopt", {**base, "nlp_solver": "ipopt"}),
+                ("mpc", "linear MPC, qrqp", {**base, "qp_solver": "qrqp"}),
+            ]
     print(
-        f"{'controller':10s} {'setting':44s} {'median ms':>9s} {'p95 ms':>7s} "
-        f"{'fallbacks':>9s} {'RTF':>5s} {'score m':>8s}"
+        f"S3 noisy + NMPC path, seed {a.seed}\n"
+        f"{'controller':8s} {'N':>3s} {'setting':34s} {'median ms':>9s} {'p95 ms':>7s} "
+        f"{'fallbacks':>9s} {'RTF':>6s} {'score m':>8s}"
     )
-    for kind, mpc in settings:
+    results = {}
+    for kind, label, mpc in settings:
         r = run(kind, mpc, a.seed)
-        desc = ", ".join(f"{k}={v}" for k, v in mpc.items())
+        results[(label, mpc["prediction_horizon"])] = r
         print(
-            f"{kind:10s} {desc:44s} {1e3 * r['solve_time_median_s']:9.2f} "
-            f"{1e3 * r['solve_time_p95_s']:7.2f} {r['fallbacks']:9d} "
-            f"{r['realtime_factor']:5.0f} {r['score_actual']:8.4f}"
+            f"{kind:8s} {mpc['prediction_horizon']:3d} {label:34s} {r['median_ms']:9.2f} "
+            f"{r['p95_ms']:7.2f} {r['fallbacks']:9d} {r['realtime_factor']:6.0f} "
+            f"{r['score_actual']:8.4f}",
+            flush=True,
         )
+    for n in a.horizons:
+        b = results[("before: sparse QP, qrqp", n)]
+        f = results[("after: condensed QP, daqp", n)]
+        print(
+            f"N={n}: after/before median solve {f['median_ms'] / b['median_ms']:.2f}, "
+            f"p95 {f['p95_ms'] / b['p95_ms']:.2f}, real-time factor "
+            f"{f['realtime_factor'] / b['realtime_factor']:.2f}× (same run)"
+        )
+    if a.codegen:
+        codegen(a.horizons[0])
 
 
 if __name__ == "__main__":

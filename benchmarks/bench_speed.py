@@ -1,22 +1,28 @@
 """Speed of a full S3 run (PID + EKF, dt = 0.1 s): simulated seconds per wall second on one
-core, and the per-tick cost of each stage of the loop.
+core, and the per-tick cost of each stage of the loop — before (the plant's pure path,
+`model.derivative` per tick) and after (the plant's compiled kernel, when numba is installed),
+side by side and measured in the same process, so the ratios compare like with like on a
+shared machine.
 
     python benchmarks/bench_speed.py [--scenario scenarios/s3-competition-noisy.yaml] [--repeat 3]
 
 Stages are timed by wrapping the twin's collaborators; the wrappers add ~1 µs per call, so the
-stage sum is a little above the untimed tick cost printed first.
+stage sum is a little above the untimed tick cost.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from collections import defaultdict
+from contextlib import contextmanager
 from pathlib import Path
 
 import sim_core.twin as twin_mod
 from sim_core.config import load_scenario
+from sim_core.kernels import JIT_ENV, jit_available
 from sim_core.twin import Twin
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -33,30 +39,39 @@ def timed(store, name, fn):
     return wrapper
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios/s3-competition-noisy.yaml"))
-    ap.add_argument("--repeat", type=int, default=3)
-    args = ap.parse_args()
-    sc = load_scenario(args.scenario)
+@contextmanager
+def plant_path(fast: bool):
+    """Twins made inside use the compiled plant kernel (fast) or the pure path."""
+    old = os.environ.get(JIT_ENV)
+    os.environ[JIT_ENV] = "1" if fast else "0"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(JIT_ENV, None)
+        else:
+            os.environ[JIT_ENV] = old
 
-    rates, ticks = [], 0
-    for k in range(args.repeat):
-        tw = Twin(sc, seed=k)
+
+def whole_runs(sc, fast: bool, repeat: int) -> tuple[list[float], int, float, str]:
+    """Real-time factors of `repeat` whole runs (seeds 0…), ticks and simulated time of the last."""
+    rates, ticks, sim_t, kernel = [], 0, 0.0, ""
+    for k in range(repeat):
+        with plant_path(fast):
+            tw = Twin(sc, seed=k)
+        kernel = tw.source.plant.kernel
         t0 = time.perf_counter()
         res = tw.run()
-        wall = time.perf_counter() - t0
-        rates.append(tw.t / wall)
-        ticks = len(res.rows)
-    print(f"scenario {sc.name}: {ticks} ticks, {tw.t:.0f} s simulated")
-    print(
-        f"real-time factor (whole run incl. recording): median {statistics.median(rates):.0f}×"
-        f"  (runs: {', '.join(f'{r:.0f}' for r in rates)}); aim ≥ 1000×"
-    )
-    print(f"cost per tick: {1e6 * tw.t / statistics.median(rates) / ticks:.0f} µs")
+        rates.append(tw.t / (time.perf_counter() - t0))
+        ticks, sim_t = len(res.rows), tw.t
+    return rates, ticks, sim_t, kernel
 
+
+def stage_table(sc, fast: bool) -> tuple[dict[str, float], float]:
+    """Per-tick µs of each stage over one instrumented run (seed 0), and the instrumented total."""
     store: dict[str, int] = defaultdict(int)
-    tw = Twin(sc, seed=0)
+    with plant_path(fast):
+        tw = Twin(sc, seed=0)
     tw.source.step = timed(store, "source (plant + sensors)", tw.source.step)
     tw.estimator.step = timed(store, "estimator (EKF)", tw.estimator.step)
     tw.supervisor.step = timed(store, "supervisor", tw.supervisor.step)
@@ -69,20 +84,68 @@ def main() -> None:
     twin_mod.guidance_for_targets = timed(store, "guidance (every 10 ticks)", orig_g)
     n = 0
     t0 = time.perf_counter_ns()
-    while not tw.done:
-        f = tw.step()
-        t1 = time.perf_counter_ns()
-        f.row()
-        store["recording (Frame.row)"] += time.perf_counter_ns() - t1
-        n += 1
+    try:
+        while not tw.done:
+            f = tw.step()
+            t1 = time.perf_counter_ns()
+            f.row()
+            store["recording (Frame.row)"] += time.perf_counter_ns() - t1
+            n += 1
+    finally:
+        twin_mod.steering_demand, twin_mod.guidance_for_targets = orig_sd, orig_g
     total = time.perf_counter_ns() - t0
-    twin_mod.steering_demand, twin_mod.guidance_for_targets = orig_sd, orig_g
-    print(f"\nper-tick cost by stage ({n} ticks, instrumented total {total / n / 1e3:.0f} µs):")
-    accounted = 0
-    for name, ns in sorted(store.items(), key=lambda kv: -kv[1]):
-        accounted += ns
-        print(f"  {name:<32} {ns / n / 1e3:7.1f} µs")
-    print(f"  {'loop glue (rest)':<32} {(total - accounted) / n / 1e3:7.1f} µs")
+    out = {k: v / n / 1e3 for k, v in store.items()}
+    out["loop glue (rest)"] = (total - sum(store.values())) / n / 1e3
+    return out, total / n / 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios/s3-competition-noisy.yaml"))
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    sc = load_scenario(args.scenario)
+    paths = [("before", False)] + ([("after", True)] if jit_available() else [])
+    if len(paths) == 1:
+        print("numba is not installed (extra 'fast'): only the pure path can run")
+    if jit_available():
+        with plant_path(True):
+            Twin(sc, seed=0)  # compile (or load) the kernel before timing
+    runs, tables = {}, {}
+    for label, fast in paths:  # interleaved per repeat would be fairer; alternate the order
+        runs[label] = whole_runs(sc, fast, args.repeat)
+    for label, fast in paths:
+        tables[label] = stage_table(sc, fast)
+    _, ticks, sim_t, _ = runs["before"]
+    print(f"scenario {sc.name}: {ticks} ticks, {sim_t:.0f} s simulated (seeds 0–{args.repeat - 1})")
+    print(f"{'':34s}" + "".join(f"{label:>22s}" for label, _ in paths))
+    print(f"{'plant kernel':34s}" + "".join(f"{runs[label][3]:>22s}" for label, _ in paths))
+    med = {label: statistics.median(runs[label][0]) for label, _ in paths}
+    print(
+        f"{'real-time factor (median)':34s}"
+        + "".join(f"{med[label]:>21.0f}×" for label, _ in paths)
+    )
+    print(
+        f"{'  runs':34s}"
+        + "".join(f"{', '.join(f'{r:.0f}' for r in runs[label][0]):>22s}" for label, _ in paths)
+    )
+    print(
+        f"{'cost per tick (µs, uninstrumented)':34s}"
+        + "".join(f"{1e6 * sim_t / med[label] / ticks:>22.1f}" for label, _ in paths)
+    )
+    print("\nper-tick cost by stage (µs, one instrumented run, seed 0):")
+    names = sorted(tables["before"][0], key=lambda k: -tables["before"][0][k])
+    for name in names:
+        print(
+            f"  {name:<32}"
+            + "".join(f"{tables[label][0].get(name, 0.0):>22.1f}" for label, _ in paths)
+        )
+    print(
+        f"  {'instrumented total':<32}"
+        + "".join(f"{tables[label][1]:>22.1f}" for label, _ in paths)
+    )
+    if len(paths) == 2:
+        print(f"\nafter/before real-time factor: {med['after'] / med['before']:.2f}× (same run)")
 
 
 if __name__ == "__main__":

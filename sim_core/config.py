@@ -209,8 +209,8 @@ class MPCConfig(_Strict):
         description="NMPC SQP: the QP with the state steps eliminated (dense, small) or the "
         "sparse multiple-shooting QP (qrqp)",
     )
-    nmpc_qp_solver: Literal["qpoases", "daqp", "qrqp"] = Field(
-        "qpoases", description="NMPC: solver of the condensed QP"
+    nmpc_qp_solver: Literal["daqp", "qpoases", "qrqp"] = Field(
+        "daqp", description="NMPC: solver of the condensed QP (dense active set)"
     )
     time_budget_s: float = Field(0.1, gt=0.0, description="later solves fall back to the PID")
     wob_control: Literal["mpc", "pid"] = Field("mpc", description="who commands the HM")

@@ -8,18 +8,24 @@ and the WOB band as a soft constraint with slacks s_k ≥ 0:
     wob_min − s_k ≤ P_wob,k ≤ wob_max + s_k,   cost + w_wob_band·Σ s_k.
 
 The objective is `mpc_common.residuals` (the thesis's weights, input-rate penalties, the terminal
-aim/target terms). Solvers (`nlp_solver`):
-- "sqp" (default): Gauss–Newton SQP — the Hessian JᵀJ of the residuals; the QP data (Hessian,
-  gradient, constraints and their Jacobian, as nonzeros) from one CasADi Function per iteration
-  and the QP solved by qrqp on the sparse multiple-shooting structure, both through the buffer
-  API; the QP's active set warm-started from the last QP; an Armijo backtracking line search on
-  the ℓ1 merit f + μ·‖violation‖₁; at most `max_iter` iterations per step (3 by default; 1 is the
-  real-time iteration), warm-started from the last solution shifted. On S3 noisy + NMPC path,
-  seeds 1–5, it scored a median of 0.0359 m against ipopt's 0.0307 m (seed 1 alike, 0.0305 vs
-  0.0303; seeds 2 and 4 worse) at about a fifth of the solve time; full-step RTI (max_iter 1)
-  steered worse still (0.044–0.049 m on seed 1);
+aim/target terms). The model parameters are an input of every Function (read from the
+ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_solver`):
+- "sqp" (default): Gauss–Newton SQP — the Hessian JᵀJ of the residuals; an Armijo backtracking
+  line search on the ℓ1 merit f + μ·‖violation‖₁; at most `max_iter` iterations per step (3 by
+  default; 1 is the real-time iteration), warm-started from the last solution shifted. Each
+  iteration's QP (`nmpc_qp`):
+  - "condensed" (default): the state steps eliminated through the linearised shooting
+    constraints, so the QP is over the moves and slacks only (NU·c + N numbers, the WOB band its
+    only general constraints) and a dense active-set solver (daqp by default) solves it; the QP
+    data, the condensing and the shooting multipliers come from one CasADi Function. It is the
+    same QP as the sparse one (the steps agree to ~1e-10), about 10× cheaper to solve;
+  - "sparse": the multiple-shooting QP as it is, solved by qrqp (the QP data as nonzeros), its
+    active set warm-started from the last QP.
+  On S3 noisy + NMPC path, seeds 1–5, the SQP scored a median of 0.0359 m against ipopt's
+  0.0307 m at about a fifth of the solve time; full-step RTI (max_iter 1) steered worse
+  (0.044 m median, seeds 1–5); see benchmarks/bench_mpc_speed.py for the measured times;
 - "ipopt": the same NLP with ipopt (exact Hessian, MUMPS, ≤ 30 iterations), warm-started —
-  the reference (see benchmarks/bench_mpc_speed.py for the measured times).
+  the reference.
 """
 
 from __future__ import annotations

@@ -88,3 +88,21 @@ def test_mpc_spline_s3_noisy_beats_thesis():
     sc = load_scenario(SCENARIOS / "s3-noisy-mpc-spline.yaml")
     scores = [_run(sc, seed)["score_actual"] for seed in range(1, 6)]
     assert statistics.median(scores) <= 0.0593, scores
+
+
+def test_bent_angle_change_reaches_the_mpc_without_a_rebuild():
+    from sim_core.model import ParamStore
+
+    sc = scenario_from_dict({"targets": S3, "controller": {"kind": "mpc"}})
+    store = ParamStore(ModelParams.from_scenario(sc))
+    c = LinearMPC(sc, store, SimpleOperations(sc, store.params))
+    fn = c.qp_data.fn
+    x = np.array([0.3, 0.01, -0.02, 0.4, 0.1, 0.05, 31.0])
+    u = np.array([5.0, 0.7, 0.6])
+    before = c.linearisation(x, u, 1e-3, 1.0)
+    new = ModelParams.from_scenario(sc, bent_angle_deg=2.5)
+    store.set(new)
+    after = c.linearisation(x, u, 1e-3, 1.0)
+    assert c.qp_data.fn is fn
+    np.testing.assert_allclose(after[0], rk4_step(x, u, new, 1e-3, 1.0, c.cfg.substeps), atol=1e-12)
+    assert np.max(np.abs(after[0] - before[0])) > 1e-6

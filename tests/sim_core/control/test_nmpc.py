@@ -40,3 +40,93 @@ def test_nmpc_with_nmpc_path_s3_noisy_beats_thesis_best():
     sc = load_scenario(SCENARIOS / "s3-noisy-nmpc-nmpc.yaml")
     scores = [Twin(sc, seed=seed).run().summary["score_actual"] for seed in range(1, 6)]
     assert statistics.median(scores) <= 0.0411, scores
+
+
+S3 = [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5], [0.20, 0.05, 0.8]]
+
+
+def _nmpc(store, **mpc):
+    from sim_core.control.nmpc import NMPC
+    from sim_core.control.simple import SimpleOperations
+
+    sc = scenario_from_dict({"targets": S3, "controller": {"kind": "nmpc", "mpc": mpc}})
+    return NMPC(sc, store, SimpleOperations(sc, store.params))
+
+
+def _step_data(c):
+    import numpy as np
+
+    from sim_core.control.mpc_common import StepData, step_lengths
+
+    x0 = np.array([0.32, 0.004, -0.003, 0.4, 0.06, 0.01, 29.0])
+    rop = c.params.rop_m_s
+    dist = np.cumsum(step_lengths(c.cfg)) * rop
+    t = np.array([np.cos(0.1), 0.0, np.sin(0.1)])
+    return StepData(
+        x0=x0,
+        u_prev=np.array([2.0, 0.7, 0.5]),
+        refs=x0[0:3] + dist[:, None] * t,
+        aim=x0[0:3] + 0.05 * t,
+        target=np.array([0.5, 0.0, 0.07]),
+        phi_r=0.5,
+        theta_r=0.1,
+        psi_r=0.0,
+        wob_ref=30.0,
+        aim_dist_m=0.03,
+        target_on=1.0,
+        rop=rop,
+        f_ref=0.4,
+    )
+
+
+def _params(bent=None):
+    from sim_core.model import ModelParams, ParamStore
+
+    sc = scenario_from_dict({"targets": S3})
+    return ParamStore(ModelParams.from_scenario(sc, bent_angle_deg=bent))
+
+
+def _first_step(c, data):
+    """The first SQP iteration's step and largest multiplier from the cold initial guess."""
+    import numpy as np
+
+    from sim_core.kernels import param_vector
+
+    w = np.clip(c._initial_guess(data), c.lbw, c.ubw)
+    c.sqp_data.arg("p")[:] = data.vector()
+    c.sqp_data.arg("theta")[:] = param_vector(c.params)
+    step = c._qp_step_sparse(w) if c.cfg.nmpc_qp == "sparse" else c._qp_step_condensed(w)
+    return step[0], step[4]
+
+
+@pytest.mark.parametrize("solver", ["daqp", "qpoases", "qrqp"])
+def test_condensed_qp_gives_the_sparse_qp_step(solver):
+    import numpy as np
+
+    sparse = _nmpc(_params(), nmpc_qp="sparse")
+    cond = _nmpc(_params(), nmpc_qp="condensed", nmpc_qp_solver=solver)
+    data = _step_data(sparse)
+    dw_s, lam_s = _first_step(sparse, data)
+    dw_c, lam_c = _first_step(cond, data)
+    assert np.max(np.abs(dw_s)) > 1e-3  # a real step, with the band or bounds active or not
+    np.testing.assert_allclose(dw_c, dw_s, rtol=0, atol=1e-7 * np.max(np.abs(dw_s)))
+    assert lam_c == pytest.approx(lam_s, rel=1e-6)
+
+
+def test_bent_angle_change_reaches_the_nmpc_without_a_rebuild():
+    import numpy as np
+
+    from sim_core.model import ModelParams
+
+    store = _params()
+    c = _nmpc(store)
+    fn = c.sqp_data.fn
+    data = _step_data(c)
+    before, _ = _first_step(c, data)
+    new = ModelParams.from_scenario(scenario_from_dict({"targets": S3}), bent_angle_deg=2.5)
+    store.set(new)
+    after, _ = _first_step(c, data)
+    assert c.sqp_data.fn is fn  # the same Function: the parameters are its input
+    fresh, _ = _first_step(_nmpc(_params(2.5)), data)  # built for 2.5° from the start
+    np.testing.assert_allclose(after, fresh, rtol=0, atol=1e-12)
+    assert np.max(np.abs(after - before)) > 1e-6
