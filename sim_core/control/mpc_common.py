@@ -265,12 +265,14 @@ class NzBuffer:
             self._buf.set_arg(i, memoryview(a))
         for i, r in enumerate(self.res):
             self._buf.set_res(i, memoryview(r))
+        self._in = {k: self.args[i] for i, k in enumerate(fn.name_in())}
+        self._out = {k: self.res[i] for i, k in enumerate(fn.name_out())}
 
     def arg(self, name: str) -> np.ndarray:
-        return self.args[self.fn.index_in(name)]
+        return self._in[name]
 
     def out(self, name: str) -> np.ndarray:
-        return self.res[self.fn.index_out(name)]
+        return self._out[name]
 
     def __call__(self) -> list[np.ndarray]:
         self._call()

@@ -305,17 +305,20 @@ class NMPC(PredictiveController):
             w = wt
         return w, status, iters
 
-    def _solve_qp(self) -> bool:
-        """Solve the QP warm-started from the last one's active set (retry from an empty one)."""
+    def _solve_qp(self) -> dict:
+        """Solve the QP warm-started from the last one's active set (retry from an empty one);
+        returns its stats."""
         qp = self.qp
         qp()
-        if not qp.stats().get("success", False):
+        st = qp.stats()
+        if not st.get("success", False):
             qp.arg("lam_a0")[:] = 0.0
             qp.arg("lam_x0")[:] = 0.0
             qp()
+            st = qp.stats()
         qp.arg("lam_a0")[:] = qp.out("lam_a")
         qp.arg("lam_x0")[:] = qp.out("lam_x")
-        return bool(qp.stats().get("success", False))
+        return st
 
     def _qp_step_sparse(self, w: np.ndarray):
         """(dw, ∇f, g, f, max |λ_g|) of the sparse multiple-shooting QP at w, or its status."""
@@ -329,8 +332,9 @@ class NMPC(PredictiveController):
         qp.arg("uba")[:] = self.ubg - gv
         qp.arg("lbx")[:] = self.lbw - w
         qp.arg("ubx")[:] = self.ubw - w
-        if not self._solve_qp():
-            return str(qp.stats().get("return_status", ""))
+        st = self._solve_qp()
+        if not st.get("success", False):
+            return str(st.get("return_status", ""))
         lam = qp.out("lam_a")
         return qp.out("x").copy(), grad, gv, float(fv[0]), float(np.max(np.abs(lam), initial=0.0))
 
@@ -346,8 +350,9 @@ class NMPC(PredictiveController):
         qp.arg("uba")[:] = self.ubg[nd:] - band0
         qp.arg("lbx")[:] = self.lbw[iu:] - w[iu:]
         qp.arg("ubx")[:] = self.ubw[iu:] - w[iu:]
-        if not self._solve_qp():
-            return str(qp.stats().get("return_status", ""))
+        st = self._solve_qp()
+        if not st.get("success", False):
+            return str(st.get("return_status", ""))
         v = self._views
         dz = qp.out("x")
         lam_band = qp.out("lam_a")
