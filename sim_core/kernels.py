@@ -19,6 +19,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
+from sim_core import _euler_kernel
 from sim_core.model import N_STATES, ModelParams, derivative
 
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParams))
@@ -130,8 +131,6 @@ def euler_kernel() -> Callable | None:
         return None
     if "euler" not in _JITTED:
         import numba
-
-        from sim_core import _euler_kernel
 
         _JITTED["euler"] = numba.njit(cache=True)(_euler_kernel.euler_step)
     return _JITTED["euler"]

@@ -35,6 +35,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from sim_core.averaged_model import rk4_step
 from sim_core.control.mpc_common import (
     NU,
     QRQP_OPTS,
@@ -45,7 +46,6 @@ from sim_core.control.mpc_common import (
     move_for_step,
     n_par,
     residuals,
-    rk4_step,
     split_par,
     step_lengths,
 )
@@ -416,16 +416,3 @@ def _dense_qp_opts(solver: str) -> dict:
 
 def _violation(gv: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> float:
     return float(np.sum(np.maximum(lbg - gv, 0.0)) + np.sum(np.maximum(gv - ubg, 0.0)))
-
-
-def _factory(sc, store, simple):
-    return NMPC(sc, store, simple)
-
-
-def _register() -> None:
-    from sim_core.control import register_controller
-
-    register_controller("nmpc", _factory)
-
-
-_register()
