@@ -101,7 +101,9 @@ def test_bent_angle_pick_kept_across_feed_messages_and_fitted(browser_ctx, live)
 
 
 def test_layout_at_three_sizes_with_the_safety_alarm(browser_ctx, live):
-    assert _post(live, "speed", {"speed": 20}).status_code == 200
+    # a new run at ×5: vertical drilling lasts ~20 s and the safety sequence ~2 s of wall time
+    assert _post(live, "speed", {"speed": 5}).status_code == 200
+    assert _post(live, "reset", {}).status_code == 200
     page = browser_ctx.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -110,42 +112,44 @@ def test_layout_at_three_sizes_with_the_safety_alarm(browser_ctx, live):
     page.wait_for_selector("#feed-status.on")
 
     # jam drilling on bottom, then pause while the safety sequence shows its alarm
-    page.wait_for_function("!document.querySelector('#btn-jam').disabled", timeout=60_000)
-    deadline = time.monotonic() + 20
-    while True:  # on bottom needs a moment after the mode starts: retry until accepted
-        r = _post(live, "jam")
-        if r.status_code == 200:
-            break
-        assert time.monotonic() < deadline, r.text
-        time.sleep(0.2)
-    page.wait_for_selector("#alarms [data-code=safety]", timeout=30_000)
+    deadline = time.monotonic() + 60
+    while _post(live, "jam").status_code != 200:  # retried until the bit drills on bottom
+        assert time.monotonic() < deadline, _state(live)["mode"]
+        time.sleep(0.1)
+    deadline = time.monotonic() + 30
+    while not any(a["code"] == "safety" for a in _state(live)["alarms"]):
+        assert time.monotonic() < deadline, "no safety alarm after the jam"
+        time.sleep(0.05)
     assert _post(live, "pause").status_code == 200
-    page.wait_for_function("document.querySelector('#run-state').textContent === 'paused'")
-    message = next(a["message"] for a in _state(live)["alarms"] if a["code"] == "safety")
-    page.evaluate("showToast('paused for the layout check: ' + 'x'.repeat(60), false)")
-
-    for w, h in SIZES:
-        page.set_viewport_size({"width": w, "height": h})
-        page.wait_for_timeout(300)
-        m = page.evaluate(MEASURE)
-        cdp_screenshot(browser_ctx, page, ARTIFACTS / f"rig-floor-{w}x{h}.png")
-        assert m["innerWidth"] == w
-        assert m["scrollWidth"] <= w, f"{w}×{h}: page is {m['scrollWidth']} px wide"
-        for part in ("dial", "alarms", "safety", "runState", "feed", "toast"):
-            assert m[part] is not None and _inside(m[part], w, h), f"{w}×{h}: {part} {m[part]}"
-        s = m["safety"]
-        assert s["text"] == message
-        assert s["scrollWidth"] <= s["clientWidth"], f"{w}×{h}: safety alarm clipped {s}"
-        # the mode title does not run into the clock; the targets end above the footer
-        mode, clock = m["mode"], m["clock"]
-        assert mode["right"] <= clock["left"] or mode["bottom"] <= clock["top"], (mode, clock)
-        assert m["targets"]["bottom"] <= m["footer"]["top"], (m["targets"], m["footer"])
-    assert _post(live, "resume").status_code == 200
+    try:
+        message = next(a["message"] for a in _state(live)["alarms"] if a["code"] == "safety")
+        page.wait_for_function("document.querySelector('#run-state').textContent === 'paused'")
+        page.wait_for_selector("#alarms [data-code=safety]")
+        page.evaluate("showToast('paused for the layout check: ' + 'x'.repeat(60), false)")
+        for w, h in SIZES:
+            page.set_viewport_size({"width": w, "height": h})
+            page.wait_for_timeout(300)
+            m = page.evaluate(MEASURE)
+            cdp_screenshot(browser_ctx, page, ARTIFACTS / f"rig-floor-{w}x{h}.png")
+            assert m["innerWidth"] == w
+            assert m["scrollWidth"] <= w, f"{w}×{h}: page is {m['scrollWidth']} px wide"
+            for part in ("dial", "alarms", "safety", "runState", "feed", "toast"):
+                assert m[part] is not None and _inside(m[part], w, h), f"{w}×{h}: {part} {m[part]}"
+            s = m["safety"]
+            assert s["text"] == message
+            assert s["scrollWidth"] <= s["clientWidth"], f"{w}×{h}: safety alarm clipped {s}"
+            # the mode title does not run into the clock; the targets end above the footer
+            mode, clock = m["mode"], m["clock"]
+            assert mode["right"] <= clock["left"] or mode["bottom"] <= clock["top"], (mode, clock)
+            assert m["targets"]["bottom"] <= m["footer"]["top"], (m["targets"], m["footer"])
+    finally:
+        assert _post(live, "resume").status_code == 200
     assert not errors, errors
     page.close()
 
 
 def test_refused_action_reason_on_the_page(browser_ctx, live):
+    assert _post(live, "speed", {"speed": 20}).status_code == 200  # to kick-off soon
     page = browser_ctx.new_page()
     page.set_viewport_size({"width": 1280, "height": 800})
     page.goto(live.url + "/")
