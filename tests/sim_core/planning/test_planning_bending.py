@@ -1,4 +1,8 @@
-"""Drill-pipe bending in planning: course curvature of a path and the minimum-radius warnings."""
+"""Drill-pipe bending in planning: course curvature of a path and the minimum-radius warnings.
+
+That a scenario's warnings reach the run's summary is tested with s3-twist-off
+(tests/sim_core/test_supervisor.py).
+"""
 
 from __future__ import annotations
 
@@ -8,14 +12,12 @@ import numpy as np
 import pytest
 
 from sim_core.config import DrillStringConfig
-from sim_core.model import ModelParams
 from sim_core.planning import ReferencePath
 from sim_core.planning.bending import (
     bending_warnings,
     max_course_curvature,
     with_bending_warnings,
 )
-from sim_core.twin import build_reference
 
 LIMITS = DrillStringConfig().limits()  # 6061-T6, minimum 1.32 m (elastic 1.19 m)
 COURSE = 0.025
@@ -77,9 +79,3 @@ def test_with_bending_warnings_keeps_the_path_and_its_own_warnings():
     assert out.info == {"k": 1}
     straight = _arc(100.0)
     assert with_bending_warnings(straight, LIMITS, 0.5, COURSE) is straight
-
-
-def test_the_scenario_reference_path_carries_the_warnings(scenario):
-    sc = scenario("s3-twist-off")  # 316 steel: minimum 4.86 m
-    path, _ = build_reference(sc, ModelParams.from_scenario(sc))
-    assert sum("minimum 4.86 m (316 stainless steel" in w for w in path.warnings) == 2
