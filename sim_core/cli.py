@@ -89,6 +89,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--loop", action="store_true", help="start the next run (next seed) when one finishes"
     )
     s.set_defaults(func=cmd_serve)
+
+    from server.riglink.cli import add_parser as add_emulate_rig
+
+    add_emulate_rig(sub)
     return p
 
 

@@ -170,3 +170,68 @@ def roll_for_bend_direction(theta: float, psi: float, n_c: np.ndarray) -> float:
     if math.hypot(a, b) < 1e-15:
         return float("nan")
     return math.atan2(a, -b)
+
+
+# ----------------------------------------------------------------------------- tool faces
+# A directional tool reports its axis as inclination and azimuth and the bend's direction about
+# that axis as a tool face: gravity tool face from the high side of the hole, magnetic tool face
+# from north projected on the plane normal to the axis, both clockwise looking down the hole.
+BEND_BODY = np.array([0.0, 0.0, -1.0])  # bend direction in the body frame at roll 0
+
+
+def tool_face_references(t_i: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(high side, north side) unit vectors in {I} normal to the unit axis `t_i`.
+
+    The high side is None for a vertical axis, the north side None for an axis along north.
+    """
+    t = np.asarray(t_i, dtype=float)
+    up = np.array([0.0, 0.0, -1.0])
+    north = np.array([1.0, 0.0, 0.0])
+    out = []
+    for ref in (up, north):
+        v = ref - float(ref @ t) * t
+        n = float(np.linalg.norm(v))
+        out.append(v / n if n > 1e-9 else None)
+    return out[0], out[1]
+
+
+def tool_faces(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Body attitude in {Ic} → (inclination, azimuth, gravity tool face, magnetic tool face), rad.
+
+    Angles in [0, 2π) (azimuth 0 when vertical); a tool face is nan where its reference is
+    undefined (gravity tool face of a vertical axis). Near vertical the magnetic tool face is φ
+    (φ = 0 bends north, π/2 east).
+    """
+    r = rot_i_body(phi, theta, psi)
+    t = r[:, 0]
+    b = r @ BEND_BODY
+    inc, az = inclination_azimuth(t)
+    faces = []
+    for ref in tool_face_references(t):
+        if ref is None:
+            faces.append(float("nan"))
+            continue
+        right = np.cross(t, ref)
+        faces.append(math.atan2(float(b @ right), float(b @ ref)) % TWO_PI)
+    return inc, az, faces[0], faces[1]
+
+
+def attitude_from_tool_face(
+    inc: float, az: float, tool_face: float, kind: str = "gravity", phi_near: float = 0.0
+) -> tuple[float, float, float]:
+    """(inclination, azimuth, tool face) of a downhole tool → body (φ, θ, ψ) in {Ic}, rad.
+
+    `kind` is "gravity" or "magnetic"; φ comes back on the turn nearest `phi_near` (the roll of a
+    rotating string is continuous). The inverse of `tool_faces`.
+    """
+    t_i = tangent_from_inclination_azimuth(inc, az)
+    t_c = inertial_to_control(t_i)
+    theta = -math.asin(max(-1.0, min(1.0, float(t_c[2]))))
+    psi = math.atan2(float(t_c[1]), float(t_c[0]))
+    high, north = tool_face_references(t_i)
+    ref = high if kind == "gravity" else north
+    if ref is None:
+        raise ValueError(f"{kind} tool face is undefined for this axis (inclination {inc:.3g} rad)")
+    b_i = math.cos(tool_face) * ref + math.sin(tool_face) * np.cross(t_i, ref)
+    phi = roll_for_bend_direction(theta, psi, inertial_to_control(b_i))
+    return unwrap_near(phi, phi_near), theta, psi

@@ -1,0 +1,222 @@
+"""The rig emulator: the simulated rig, run by the twin's own supervisor and controllers, served
+in real time over a rig protocol — so links, classrooms and a team's own software can be tested
+against drilltwin as a virtual rig over real sockets.
+
+Each 0.1 s tick the emulator steps a `Twin` (sim_core.sources.SimulatedRig + the twin) and takes
+the Frame's measurement fields (what the rig's sensors read at that tick). Those go out as the
+protocol speaks: D-WIS signals for OPC UA and WITS0 (`mapping.SignalEncoder`), Measurement JSON
+lines for the JSON link. The sample's time is the rig clock: the wall-clock UTC when the emulator
+started plus the simulated time (so at ×1 it is the wall clock).
+
+Faults (`FAULTS`), in turn, one every `fault_every` samples:
+- `dropout`: nothing is sent for `dropout_s` of wall time (the link must raise its stale alarm);
+- `nan`: WOB reads NaN in one sample;  `out_of_range`: WOB reads −9999 kN (the EDR null value);
+- `stuck`: every reading repeats the previous one for `stuck_samples` samples (time moves on);
+- `duplicate`: a sample is sent twice;  `out_of_order`: two samples are sent swapped;
+- `disconnect`: every client connection is dropped (OPC UA: the server restarts).
+`truth_log` (JSON lines) records per sample what was sent, the fault, and the simulated truth.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from server.riglink.jsonlines import measurement_to_line
+from server.riglink.mapping import RigMapping, SignalEncoder
+from sim_core.config import Scenario
+from sim_core.frames import body_axis_i, inclination_azimuth
+from sim_core.sensors import Measurement
+from sim_core.telemetry import Frame
+from sim_core.twin import Twin
+
+FAULTS = ("dropout", "nan", "out_of_range", "stuck", "duplicate", "out_of_order", "disconnect")
+MEASURED_FIELDS = (
+    "hm_pos_m",
+    "hm_rpm",
+    "td_rpm",
+    "td_angle_rad",
+    "td_torque_nm",
+    "wob_n",
+    "imu_phi",
+    "imu_theta",
+    "imu_psi",
+)
+OUT_OF_RANGE_WOB_N = -9999.0e3  # −9999 kN, the value an EDR sends for "no reading"
+
+
+class FaultPlan:
+    """The enabled fault kinds in turn, one every `every` samples (the first at sample `every`)."""
+
+    def __init__(self, kinds: list[str] | tuple[str, ...], every: int = 50):
+        unknown = sorted(set(kinds) - set(FAULTS))
+        if unknown:
+            raise ValueError(f"--fault: unknown kind(s) {unknown}; known: {', '.join(FAULTS)}")
+        if every < 2:
+            raise ValueError("--fault-every: must be at least 2 samples")
+        self.kinds = tuple(kinds)
+        self.every = every
+
+    def at(self, k: int) -> str | None:
+        if not self.kinds or k == 0 or k % self.every:
+            return None
+        return self.kinds[(k // self.every - 1) % len(self.kinds)]
+
+
+def truth_fields(frame: Frame) -> dict[str, float] | None:
+    """The simulated truth a link's reading is compared with (bit MD, WOB, tool-axis angles)."""
+    tr = frame.truth
+    if tr is None:
+        return None
+
+    def get(key: str, attr: str | None = None, index: int | None = None):
+        if isinstance(tr, dict):
+            return tr[key]
+        v = getattr(tr, attr or key)
+        return v if index is None else v[index]
+
+    theta, psi = get("theta", "euler", 1), get("psi", "euler", 2)
+    inc, az = inclination_azimuth(body_axis_i(theta, psi))
+    return {
+        "bit_md_m": min(get("p_hm_m"), get("l_drilled_m")),
+        "wob_n": get("wob_n"),
+        "inc_rad": inc,
+        "az_rad": az,
+    }
+
+
+class RigEmulator:
+    """Steps a Twin in real time × `speed` and publishes every sample through `publisher`."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        publisher: Any,
+        *,
+        seed: int | None = None,
+        speed: float = 1.0,
+        faults: FaultPlan | None = None,
+        mapping: RigMapping | None = None,
+        truth_log: str | Path | None = None,
+        dropout_s: float = 3.0,
+        stuck_samples: int = 15,
+    ):
+        self.sc = scenario
+        self.pub = publisher
+        self.twin = Twin(scenario, seed=seed)
+        self.speed = speed
+        self.plan = faults or FaultPlan(())
+        self.map = mapping or RigMapping()
+        self.encoder = SignalEncoder(self.map, scenario.rig.k_wc_n_m)
+        self.truth_log = Path(truth_log) if truth_log else None
+        self.dropout_s = dropout_s
+        self.stuck_samples = stuck_samples
+        self.stop_event = asyncio.Event()
+        self.counts: dict[str, int] = {}
+        self._held: Any = None  # a sample held back for out_of_order
+        self._last: Any = None  # the last sample sent (for duplicate)
+        self._stuck: dict[str, float] | None = None
+        self._stuck_left = 0
+        self._quiet_until = 0.0
+
+    def _payload(self, utc: float, t_s: float, m: dict[str, float]):
+        if getattr(self.pub, "kind", "signals") == "measurement":
+            meas = Measurement(t_s=t_s, **m)
+            return ("line", measurement_to_line(meas, utc))
+        return ("signals", utc, self.encoder.signals(t_s, m))
+
+    async def _send(self, payload) -> None:
+        if payload[0] == "line":
+            await self.pub.publish_line(payload[1])
+        else:
+            await self.pub.publish(payload[1], payload[2])
+
+    def _content_fault(self, kind: str | None, m: dict[str, float]) -> dict[str, float]:
+        if kind == "nan":
+            m["wob_n"] = math.nan
+        elif kind == "out_of_range":
+            m["wob_n"] = OUT_OF_RANGE_WOB_N
+        elif kind == "stuck":
+            self._stuck, self._stuck_left = dict(m), self.stuck_samples
+        if self._stuck_left > 0 and self._stuck is not None:
+            self._stuck_left -= 1
+            return dict(self._stuck)
+        return m
+
+    async def _sequence(self, kind: str | None, payload) -> None:
+        now = time.monotonic()
+        if kind == "dropout":
+            self._quiet_until = now + self.dropout_s
+        if now < self._quiet_until:
+            return
+        if kind == "disconnect":
+            await self.pub.disconnect()
+        if kind == "out_of_order":
+            self._held = payload
+            return
+        await self._send(payload)
+        if self._held is not None:
+            held, self._held = self._held, None
+            await self._send(held)
+        if kind == "duplicate":
+            if getattr(self.pub, "needs_change", False) and self._last is not None:
+                await self._send(self._last)  # OPC UA notifies on change: the previous, then again
+            await self._send(payload)
+        self._last = payload
+
+    async def run(
+        self, on_ready: Callable[[], None] | None = None, duration_s: float | None = None
+    ):
+        await self.pub.start()
+        if on_ready is not None:
+            on_ready()
+        log = self.truth_log.open("w") if self.truth_log else None
+        utc0 = time.time()
+        wall0 = time.monotonic()
+        k = 0
+        try:
+            while not self.stop_event.is_set():
+                frame = self.twin.step() if not self.twin.done else self._idle_frame()
+                due = wall0 + frame.t_s / self.speed
+                delay = due - time.monotonic()
+                if delay > 0:
+                    try:
+                        await asyncio.wait_for(self.stop_event.wait(), delay)
+                        break
+                    except TimeoutError:
+                        pass
+                if duration_s is not None and time.monotonic() - wall0 > duration_s:
+                    break
+                kind = self.plan.at(k)
+                if kind:
+                    self.counts[kind] = self.counts.get(kind, 0) + 1
+                m = self._content_fault(
+                    kind, {f: float(getattr(frame, f)) for f in MEASURED_FIELDS}
+                )
+                utc = utc0 + frame.t_s
+                payload = self._payload(utc, frame.t_s, m)
+                await self._sequence(kind, payload)
+                if log is not None:
+                    rec = {"k": k, "utc_s": utc, "t_s": frame.t_s, "fault": kind, "sent": m}
+                    rec["truth"] = truth_fields(frame)
+                    if payload[0] == "signals":
+                        rec["signals"] = payload[2]
+                    log.write(json.dumps(rec, allow_nan=True) + "\n")
+                    log.flush()
+                k += 1
+        finally:
+            if log is not None:
+                log.close()
+            await self.pub.stop()
+
+    def _idle_frame(self) -> Frame:
+        """After the run ends the rig stands still: the last Frame, a tick later each time."""
+        f = self.twin.last_frame
+        self.twin.last_frame = dataclasses.replace(f, t_s=f.t_s + self.sc.dt_s)
+        return self.twin.last_frame
