@@ -8,7 +8,7 @@ protocol speaks: D-WIS signals for OPC UA and WITS0 (`mapping.SignalEncoder`), M
 lines for the JSON link. The sample's time is the rig clock: the wall-clock UTC when the emulator
 started plus the simulated time (so at ×1 it is the wall clock).
 
-Faults (`FAULTS`), in turn, one every `fault_every` samples:
+Faults (`FAULTS`), in turn, one every `fault_every` samples sent (a dropout pauses the count):
 - `dropout`: nothing is sent for `dropout_s` of wall time (the link must raise its stale alarm);
 - `nan`: WOB reads NaN in one sample;  `out_of_range`: WOB reads −9999 kN (the EDR null value);
 - `stuck`: every reading repeats the previous one for `stuck_samples` samples (time moves on);
@@ -153,10 +153,10 @@ class RigEmulator:
         now = time.monotonic()
         if kind == "dropout":
             self._quiet_until = now + self.dropout_s
-        if now < self._quiet_until:
-            return
         if kind == "disconnect":
             await self.pub.disconnect()
+        if now < self._quiet_until:
+            return
         if kind == "out_of_order":
             self._held = payload
             return
@@ -179,7 +179,8 @@ class RigEmulator:
         log = self.truth_log.open("w") if self.truth_log else None
         utc0 = time.time()
         wall0 = time.monotonic()
-        k = 0
+        k = 0  # samples so far
+        n_sent = 0  # samples outside dropouts: the fault schedule's clock
         try:
             while not self.stop_event.is_set():
                 frame = self.twin.step() if not self.twin.done else self._idle_frame()
@@ -193,7 +194,9 @@ class RigEmulator:
                         pass
                 if duration_s is not None and time.monotonic() - wall0 > duration_s:
                     break
-                kind = self.plan.at(k)
+                quiet = time.monotonic() < self._quiet_until
+                kind = None if quiet else self.plan.at(n_sent)
+                n_sent += 0 if quiet else 1
                 if kind:
                     self.counts[kind] = self.counts.get(kind, 0) + 1
                 m = self._content_fault(

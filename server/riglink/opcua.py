@@ -161,13 +161,14 @@ class OpcUaLink(RigLink):
 
     def _reset_groups(self) -> None:
         self._by_handle: dict[int, tuple[str, float]] = {}
-        self._group: dict[str, float] = {}
-        self._group_ts: dt.datetime | None = None
-        self._group_born = 0.0
+        self._groups: dict[dt.datetime, tuple[float, dict[str, float]]] = {}  # ts → (born, values)
         self._carry: dict[str, float] = {}
         self._warm = False
+        self._last_ts: dt.datetime | None = None  # newest sample time put together
+        self._late: set[dt.datetime] = set()  # older times seen again since
 
-    # subscription handler (asyncua calls it on this link's loop)
+    # subscription handler (asyncua calls it on this link's loop). A publish response lists each
+    # item's queued values in turn, so samples are put together by source timestamp.
     def datachange_notification(self, node, val, data) -> None:
         item = data.monitored_item
         sig, k = self._by_handle.get(item.ClientHandle, (None, 1.0))
@@ -175,34 +176,42 @@ class OpcUaLink(RigLink):
             return
         dv = item.Value
         ts = dv.SourceTimestamp or dv.ServerTimestamp
-        if self._group_ts is not None and ts != self._group_ts:
-            self._emit()
-        if self._group_ts is None:
-            self._group_ts, self._group_born = ts, time.monotonic()
         good = dv.StatusCode is None or dv.StatusCode.is_good()
         try:
-            self._group[sig] = float(val) * k if good and val is not None else float("nan")
+            v = float(val) * k if good and val is not None else float("nan")
         except (TypeError, ValueError):
-            self._group[sig] = float("nan")
-        if len(self._group) == len(self._by_handle):
-            self._emit()
+            v = float("nan")
+        if self._last_ts is not None and ts <= self._last_ts and ts not in self._groups:
+            if ts not in self._late:  # a sample for a time already passed: the gate drops it once
+                self._late.add(ts)
+                self._accept(_seconds(ts), {**self._carry, sig: v})
+            return
+        born, group = self._groups.setdefault(ts, (time.monotonic(), {}))
+        group[sig] = v
+        if len(group) == len(self._by_handle):
+            self._emit(ts)
 
     def status_change_notification(self, status) -> None:
         self.last_error = f"subscription status {status}"
 
-    def _emit(self) -> None:
-        if self._group_ts is None:
+    def _flush_old(self) -> None:
+        now = time.monotonic()
+        for ts, (born, _) in list(self._groups.items()):
+            if now - born > GROUP_TIMEOUT_S:
+                self._emit(ts)
+
+    def _emit(self, ts: dt.datetime) -> None:
+        _, group = self._groups.pop(ts)
+        if self._last_ts is None or ts > self._last_ts:
+            self._last_ts = ts
+        if len(self._late) > 256:
+            self._late.clear()
+        values = {**self._carry, **group}
+        if not self._warm:  # the initial values after subscribing carry each node's own time:
+            self._carry = values  # wait until every signal reported, then start with the next
+            self._warm = len(values) == len(self._by_handle)
             return
-        values = {**self._carry, **self._group}
-        ts = self._group_ts
-        self._group, self._group_ts = {}, None
-        if not self._warm:  # the first values after subscribing: wait until every signal reported
-            self._carry = values
-            if len(values) < len(self._by_handle):
-                return
-            self._warm = True
-        t = ts.replace(tzinfo=UTC).timestamp() if ts.tzinfo is None else ts.timestamp()
-        if self._accept(t, values) is not None:
+        if self._accept(_seconds(ts), values) is not None:
             self._carry = values
 
     async def _session(self) -> None:
@@ -233,11 +242,7 @@ class OpcUaLink(RigLink):
             beat = time.monotonic()
             while True:
                 await asyncio.sleep(0.05)
-                if (
-                    self._group_ts is not None
-                    and time.monotonic() - self._group_born > GROUP_TIMEOUT_S
-                ):
-                    self._emit()
+                self._flush_old()
                 if time.monotonic() - beat > 1.0:
                     beat = time.monotonic()
                     await asyncio.wait_for(state.read_value(), 2.0)
@@ -258,6 +263,11 @@ class OpcUaLink(RigLink):
                     await node.write_value(
                         ua.DataValue(ua.Variant(value / k, ua.VariantType.Double))
                     )
+
+
+def _seconds(ts: dt.datetime) -> float:
+    """An OPC UA DateTime (naive means UTC) → UNIX seconds."""
+    return ts.replace(tzinfo=UTC).timestamp() if ts.tzinfo is None else ts.timestamp()
 
 
 def _monitor_request(node, handle: int) -> ua.MonitoredItemCreateRequest:

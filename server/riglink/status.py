@@ -120,7 +120,10 @@ class SampleGate:
         for name in self.required:
             if name not in values:
                 return f"missing:{name}"
-        for name, v in values.items():
+        # the required signals first, so a bad WOB is named rather than what follows from it
+        ordered = [*(n for n in self.required if n in values), *values]
+        for name in ordered:
+            v = values[name]
             if v is None or not math.isfinite(v):
                 return f"nan:{name}"
             lo, hi = self.ranges.get(name, (-math.inf, math.inf))

@@ -170,9 +170,10 @@ class Wits0Codec:
                 values[name] = float(text) * k
             except ValueError:
                 raise ValueError(f"item {code} ({name}): '{text[:20]}' is not a number") from None
-        if "07" in frame.records:
+        records = {self._record(n) for n in values}
+        if "07" in records:
             self.downhole.update({n: v for n, v in values.items() if self._record(n) == "07"})
-        if "01" not in frame.records:
+        if "01" not in records:
             return None
         t = None
         for dc, tc in zip(WITS_DATE, WITS_TIME, strict=True):
