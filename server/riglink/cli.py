@@ -16,7 +16,7 @@ import signal
 import socket
 import sys
 
-from server.riglink.emulator import FAULTS, FaultPlan, RigEmulator
+from server.riglink.faults import FAULTS, FaultPlan
 
 EXIT_USAGE = 2
 DEFAULT_PORTS = {"opcua": 4840, "wits0": 5001, "json": 8765}
@@ -110,6 +110,8 @@ def main(args: argparse.Namespace) -> int:
     port = args.port if args.port is not None else DEFAULT_PORTS[args.protocol]
     if not _port_free(args.host, port):
         return _fail(f"--port: {args.host}:{port} is already in use")
+    from server.riglink.emulator import RigEmulator
+
     pub = _publisher(args, mapping, port)
     emu = RigEmulator(
         sc,

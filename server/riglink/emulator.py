@@ -28,6 +28,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from server.riglink.faults import FaultPlan
 from server.riglink.jsonlines import measurement_to_line
 from server.riglink.mapping import RigMapping, SignalEncoder
 from sim_core.config import Scenario
@@ -36,7 +37,6 @@ from sim_core.sensors import Measurement
 from sim_core.telemetry import Frame
 from sim_core.twin import Twin
 
-FAULTS = ("dropout", "nan", "out_of_range", "stuck", "duplicate", "out_of_order", "disconnect")
 MEASURED_FIELDS = (
     "hm_pos_m",
     "hm_rpm",
@@ -49,24 +49,6 @@ MEASURED_FIELDS = (
     "imu_psi",
 )
 OUT_OF_RANGE_WOB_N = -9999.0e3  # −9999 kN, the value an EDR sends for "no reading"
-
-
-class FaultPlan:
-    """The enabled fault kinds in turn, one every `every` samples (the first at sample `every`)."""
-
-    def __init__(self, kinds: list[str] | tuple[str, ...], every: int = 50):
-        unknown = sorted(set(kinds) - set(FAULTS))
-        if unknown:
-            raise ValueError(f"--fault: unknown kind(s) {unknown}; known: {', '.join(FAULTS)}")
-        if every < 2:
-            raise ValueError("--fault-every: must be at least 2 samples")
-        self.kinds = tuple(kinds)
-        self.every = every
-
-    def at(self, k: int) -> str | None:
-        if not self.kinds or k == 0 or k % self.every:
-            return None
-        return self.kinds[(k // self.every - 1) % len(self.kinds)]
 
 
 def truth_fields(frame: Frame) -> dict[str, float] | None:
