@@ -4,6 +4,7 @@ from __future__ import annotations
 
 FAULTS = ("dropout", "nan", "out_of_range", "stuck", "duplicate", "out_of_order", "disconnect")
 
+
 class FaultPlan:
     """The enabled fault kinds in turn, one every `every` samples (the first at sample `every`)."""
 

@@ -22,6 +22,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from server.riglink.link import RigLink
+from server.riglink.mapping import RigMeasurement
 from sim_core.sensors import Measurement
 
 TWO_PI = 2.0 * math.pi
@@ -39,7 +40,6 @@ _NOTES = {
     "acc_b": "accelerometer, body frame, g (physical IMU mode)",
     "mag_b": "magnetometer, body frame, unit field (physical IMU mode)",
     "gyro_b": "gyro, body frame, rad/s (physical IMU mode)",
-    "extra": "anything else the rig sends (kept in Measurement.extra)",
 }
 # plausible ranges (SI); a value outside is rejected
 RANGES: dict[str, tuple[float, float]] = {
@@ -69,8 +69,6 @@ def _wire_model() -> type[BaseModel]:
         elif f.type.startswith("np.ndarray"):
             vec = list[float | None]
             fields[f.name] = (vec | None, Field(None, min_length=3, max_length=3, description=desc))
-        elif f.type == "dict":
-            fields[f.name] = (dict[str, Any], Field(default_factory=dict, description=desc))
         else:  # a new Measurement field of a type the wire does not know: fail loudly
             raise TypeError(f"Measurement.{f.name}: no wire type for {f.type}")
     model = create_model(
@@ -99,8 +97,6 @@ def measurement_to_line(m: Measurement, t_rig: float) -> str:
     for name in VECTORS:
         v = getattr(m, name)
         d[name] = None if v is None else [float(x) for x in np.asarray(v).ravel()]
-    if m.extra:
-        d["extra"] = m.extra
     return json.dumps(d, allow_nan=True)
 
 
@@ -112,7 +108,6 @@ def parse_line(line: str) -> tuple[float, dict[str, float], dict[str, Any]]:
         raise ValueError(str(exc).splitlines()[0]) from None
     values = {n: (math.nan if getattr(w, n) is None else float(getattr(w, n))) for n in SCALARS}
     rest = {n: getattr(w, n) for n in VECTORS}
-    rest["extra"] = w.extra
     return w.t_s, values, rest
 
 
@@ -151,15 +146,14 @@ class JsonLink(RigLink):
             self._rest = rest
             self._accept(t_rig, values)
 
-    def _convert(self, t_rig: float, values: dict[str, float]) -> Measurement:
+    def _convert(self, t_rig: float, values: dict[str, float]) -> RigMeasurement:
         if self._t0 is None:
             self._t0 = t_rig
         vec = {
             n: None if self._rest.get(n) is None else np.array(self._rest[n], float)
             for n in VECTORS
         }
-        extra = {**(self._rest.get("extra") or {}), "utc_s": t_rig}
-        return Measurement(t_s=t_rig - self._t0, **values, **vec, extra=extra)
+        return RigMeasurement(t_s=t_rig - self._t0, **values, **vec, utc_s=t_rig)
 
     async def _session(self) -> None:
         if self.protocol == "json-udp":

@@ -16,14 +16,16 @@ sim_core.units):
 
 The emulator goes the other way (`SignalEncoder`, with `frames.tool_faces`): BitDepth from the
 encoder less the compression, HoleDepth the deepest bit so far, InstantaneousROP the hole
-depth's rate over the last second, HookLoad = string weight − WOB. Every rig value also goes into
-`Measurement.extra["rig"]` (SI), and the sample's rig time into `extra["utc_s"]`.
+depth's rate over the last second, HookLoad = string weight − WOB. A link's samples are
+`RigMeasurement`s: the Measurement plus the sample's rig time (`utc_s`) and every rig value (`rig`,
+SI by D-WIS name).
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
@@ -33,6 +35,14 @@ from server.riglink.signals import REQUIRED, SIGNALS, canonical_unit
 from sim_core.frames import attitude_from_tool_face, tool_faces
 from sim_core.sensors import Measurement
 from sim_core.units import RPM_TO_RAD_S, TO_SI, same_dimension
+
+
+@dataclass
+class RigMeasurement(Measurement):
+    """A Measurement received from a connected rig."""
+
+    utc_s: float = math.nan  # the rig's clock at the sample, UNIX seconds
+    rig: dict = field(default_factory=dict)  # the rig's own signals by D-WIS name, SI
 
 
 class MappingError(ValueError):
@@ -178,7 +188,7 @@ class SampleConverter:
         _, theta, psi = attitude_from_tool_face(inc, az, 0.0, "magnetic", phi_near=phi_pred)
         return phi_pred, theta, psi
 
-    def to_measurement(self, t_rig: float, v: dict[str, float]) -> Measurement:
+    def to_measurement(self, t_rig: float, v: dict[str, float]) -> RigMeasurement:
         """One accepted sample (rig time t_rig, s; values SI by D-WIS name) → Measurement."""
         if self.t0 is None:
             self.t0 = t_rig
@@ -194,7 +204,7 @@ class SampleConverter:
         phi, theta, psi = self._roll_attitude(v, phi_pred)
         self.phi = phi
         self.last_t, self.last_hm, self.last_rpm = t_rig, hm, rpm
-        return Measurement(
+        return RigMeasurement(
             t_s=t_rig - self.t0,
             hm_pos_m=hm,
             hm_rpm=hm_rpm,
@@ -205,7 +215,8 @@ class SampleConverter:
             imu_phi=phi,
             imu_theta=theta,
             imu_psi=psi,
-            extra={"utc_s": t_rig, "rig": dict(v)},
+            utc_s=t_rig,
+            rig=dict(v),
         )
 
 

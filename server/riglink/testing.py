@@ -47,7 +47,7 @@ class EmulatorProcess:
         cmd = [
             sys.executable,
             "-m",
-            "sim_core.cli",
+            "server.cli",
             "emulate-rig",
             "--protocol",
             self.protocol,

@@ -11,8 +11,10 @@ import pytest
 
 def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "sim_core.cli", "emulate-rig", *args],
-        capture_output=True, text=True, timeout=60,
+        [sys.executable, "-m", "server.cli", "emulate-rig", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
 
 

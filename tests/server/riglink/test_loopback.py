@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from server.riglink import open_link
+from server.riglink.connect import open_link
 from server.riglink.testing import EmulatorProcess, free_port
 from sim_core.config import load_scenario
 from sim_core.frames import body_axis_i, inclination_azimuth, wrap_to_pi
@@ -50,8 +50,8 @@ def _truth_log(path) -> dict[float, dict]:
 
 
 def _bit_depth(m, k_wc: float) -> float:
-    rig = m.extra.get("rig")
-    if rig is not None:
+    rig = getattr(m, "rig", None)
+    if rig:
         return rig["BitDepth"]
     return m.hm_pos_m - max(0.0, m.wob_n) / k_wc
 
@@ -80,7 +80,7 @@ def test_link_mirrors_the_emulator_and_survives_a_restart(protocol, tmp_path):
             truth = _truth_log(log)
             matched = 0
             for m in got:
-                rec = truth.get(round(m.extra["utc_s"], 3))
+                rec = truth.get(round(m.utc_s, 3))
                 if rec is None:
                     continue
                 matched += 1

@@ -64,7 +64,7 @@ def test_link_recovers_the_sensor_record(seed, rpm, with_hook, datum):
         assert math.isclose(got.imu_phi, m["imu_phi"], abs_tol=1e-7)
         assert math.isclose(got.imu_theta, m["imu_theta"], abs_tol=1e-9)
         assert math.isclose(got.imu_psi, m["imu_psi"], abs_tol=1e-9)
-        assert got.extra["utc_s"] == 1000.0 + t[k]
+        assert got.utc_s == 1000.0 + t[k]
         assert sig["BitDepth"] - datum <= m["hm_pos_m"] + 1e-12  # the bit is above the string end
         assert sig["HoleDepth"] >= sig["BitDepth"] - 1e-12
     # the top-drive angle is the integrated speed

@@ -78,10 +78,13 @@ def test_maps_by_name_with_other_ids_namespace_and_decoys():
             st = link.status()
             assert "ns=5;i=" in st.mapped["WOB"]  # numeric ID in namespace 5, found by its name
             assert st.mapped["WOB"].startswith("/DrillingRig/Surface/WOB")  # not the decoy
-            assert "Simulator" not in st.mapped["BitDepth"] and "Simulator" not in st.mapped["SurfaceRPM"]
+            assert (
+                "Simulator" not in st.mapped["BitDepth"]
+                and "Simulator" not in st.mapped["SurfaceRPM"]
+            )
             assert 30.0 < m.wob_n < 40.0  # kN on the wire → N
             assert m.td_rpm == 60.0
-            rig = m.extra["rig"]
+            rig = m.rig
             assert math.isclose(rig["Inclination"], 0.1, rel_tol=1e-9)  # deg on the wire → rad
             assert st.rejected == 0
         finally:
