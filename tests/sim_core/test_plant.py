@@ -13,16 +13,16 @@ from sim_core.twin import Twin
 from tests.conftest import _load
 
 TRUTH = [
-    "true_x_m",
-    "true_y_m",
-    "true_z_m",
-    "true_phi",
-    "true_theta",
-    "true_psi",
-    "true_wob_n",
-    "true_rop_m_s",
-    "true_p_hm_m",
-    "true_l_drilled_m",
+    "truth_pos_i_x",
+    "truth_pos_i_y",
+    "truth_pos_i_z",
+    "truth_euler_phi",
+    "truth_euler_theta",
+    "truth_euler_psi",
+    "truth_wob_n",
+    "truth_rop_m_s",
+    "truth_p_hm_m",
+    "truth_l_drilled_m",
 ]
 
 
