@@ -94,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     from server.riglink.cli import add_parser as add_emulate_rig
 
     add_emulate_rig(sub)
+    from server.recording.cli import add_parsers as add_recording
+
+    add_recording(sub)
     return p
 
 
