@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import copy
 import json
 import logging
 import socket
@@ -24,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
+import uvicorn
 import yaml
 from fastapi import Body, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
@@ -49,11 +49,12 @@ from server.schema import (
 from server.session import ActionResult, Session, invalid
 from sim_core.config import Scenario, ScenarioError, load_scenario, scenario_from_dict
 from sim_core.control import available_controllers
-from sim_core.deliverables import result_from_frames, survey_csv_text
+from sim_core.deliverables import survey_csv_text
 from sim_core.planning import PATH_BUILDERS
 
 log = logging.getLogger("drilltwin.server")
 FEED_KEEPALIVE_S = 10.0
+FEED_END = (-1, "")  # queued to every live-feed stream to end it (shutdown)
 
 
 @dataclass
@@ -160,6 +161,7 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.session = session
     app.state.settings = settings
+    app.state.feeds_ended = False
     app.add_exception_handler(RequestValidationError, _validation_error)
 
     def viser_port() -> int | None:
@@ -240,12 +242,14 @@ def create_app(settings: Settings) -> FastAPI:
             try:
                 seq0, payload = session.latest_pair
                 yield f"retry: 2000\nid: {seq0}\ndata: {payload}\n\n"
-                while True:
+                while not app.state.feeds_ended:
                     try:
                         seq, payload = await asyncio.wait_for(sub.queue.get(), FEED_KEEPALIVE_S)
                     except TimeoutError:
                         yield ": keep-alive\n\n"
                         continue
+                    if (seq, payload) == FEED_END:
+                        return
                     if seq > seq0:
                         yield f"id: {seq}\ndata: {payload}\n\n"
             finally:
@@ -384,20 +388,34 @@ def create_app(settings: Settings) -> FastAPI:
     return app
 
 
+def end_feeds(app: FastAPI) -> None:
+    """End every live-feed stream; call on the web server's event loop. An endless stream would
+    otherwise hold the server's graceful shutdown until its timeout (and an error in the log)."""
+    app.state.feeds_ended = True
+    for sub in list(app.state.session.hub.subscribers):
+        sub.put(FEED_END)
+
+
+class FeedEndingServer(uvicorn.Server):
+    """uvicorn's server that ends the live feeds as it starts to shut down (Ctrl-C, SIGTERM,
+    `should_exit`), so open connections finish inside the graceful-shutdown time."""
+
+    def __init__(self, config: uvicorn.Config, app: FastAPI):
+        super().__init__(config)
+        self.drilltwin_app = app
+
+    async def shutdown(self, sockets=None) -> None:
+        end_feeds(self.drilltwin_app)
+        await super().shutdown(sockets)
+
+
 def _add_deliverables(app: FastAPI, session: Session) -> None:
     """Download endpoints for the deliverables: the definitive survey and the end-of-well report."""
     report_lock = threading.Lock()  # matplotlib figures: one report at a time
 
     async def snapshot():
         """The run so far as a RunResult, taken on the session thread (consistent)."""
-
-        def take(twin):
-            _, frames, _ = session.frames_since(-1.0, 10**9)
-            result = result_from_frames(twin, frames, session.run_wall_s)
-            result.survey = copy.deepcopy(result.survey)
-            return result
-
-        return await session.acall("call", fn=take, timeout=30.0)
+        return await session.acall("result", timeout=30.0)
 
     def filename(ext: str) -> str:
         return f"{session.sc.name}-run{session.run_id}-{ext}"
@@ -431,7 +449,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        if not res.data.rows:
+        if not res.data.frames:
             return _reply(session, ActionResult(False, 409, "report: the run has no frames yet"))
 
         def render() -> str:
@@ -461,7 +479,6 @@ def _port_free(host: str, port: int) -> bool:
 
 def serve(args) -> int:
     """`drilltwin serve`: returns an exit code (2 for bad input, with one message)."""
-    import uvicorn
 
     def fail(msg: str) -> int:
         print(f"drilltwin: error: {msg}", file=sys.stderr)
@@ -502,11 +519,8 @@ def serve(args) -> int:
         file=sys.stderr,
     )
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    uvicorn.run(
-        app,
-        host=args.host,
-        port=args.port,
-        log_level="warning",
-        timeout_graceful_shutdown=2,
+    config = uvicorn.Config(
+        app, host=args.host, port=args.port, log_level="warning", timeout_graceful_shutdown=2
     )
+    FeedEndingServer(config, app).run()
     return 0

@@ -5,9 +5,11 @@ the reference path, the true and estimated well paths growing live, the target s
 as a body (drill pipe, stabiliser, bent housing at the current bent angle, bit) posed at the true
 and at the estimated state, and the bit frame.
 
-The session thread calls `new_run(twin)` and `update(frames, twin, status)`; only it writes the
-scene handles. Growing paths are split into frozen chunks plus a short tail that is the only part
-rewritten, so an update sends a few kilobytes, never a whole history. Plots keep a rolling window.
+The session thread calls `new_run(info)` and `update(frames, record, status)`; only it writes
+the scene handles. The scene reads the run's information, its Frames and the recorder's record
+(a recording drives it the same way as a live twin). Growing paths are split into frozen
+chunks plus a short tail that is the only part rewritten, so an update sends a few kilobytes,
+never a whole history. Plots keep a rolling window.
 GUI callbacks run on viser's worker threads: they only submit actions to the session.
 """
 
@@ -29,8 +31,8 @@ from sim_core.config import ScenarioError, load_scenario
 from sim_core.control import available_controllers as controllers_available
 from sim_core.frames import rot_i_body, rot_y
 from sim_core.planning import PATH_BUILDERS
+from sim_core.record import RunInfo, RunRecorder
 from sim_core.supervisor import Mode
-from sim_core.twin import Twin
 from sim_core.units import INCH_M, m_s_to_cm_min
 
 BIT_RADIUS_M = 0.75 * INCH_M  # 1.5 in bit (SPEC §12)
@@ -43,6 +45,9 @@ PLOT_WINDOW_S = 150.0  # simulated seconds shown by the rolling plots
 PLOT_WINDOW_TICKS = int(PLOT_WINDOW_S / 0.1)  # samples kept (a scenario dt below 0.1 s shows less)
 PLOT_POINTS = 300
 PLOT_PERIOD_S = 0.2
+# Smallest y span a rolling plot shows (its unit): below it the plot holds a fixed range.
+MIN_SPAN = {"wob": 2.0, "rop": 0.5, "hm": 1.0, "td": 10.0}
+TIMELINE_MIN_S = 60.0  # the state timeline's x axis: 0 to this, doubled as the run goes on
 STATUS_PERIOD_S = 0.25
 MODES = [m.value for m in Mode]
 
@@ -51,6 +56,7 @@ C_REF = (40, 110, 230)
 C_TRUE = (220, 40, 40)
 C_EST = (20, 170, 90)
 C_TARGET = (255, 140, 0)
+C_AIM = (120, 180, 255)
 C_STEEL = (150, 155, 165)
 C_HOUSING = (200, 60, 40)
 C_BIT = (235, 190, 40)
@@ -66,6 +72,26 @@ _Z_TO_X = _wxyz(rot_y(math.pi / 2))  # viser cylinders run along local +z; ours 
 def _segments(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float32)
     return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def remove_all(handles: list) -> None:
+    """Remove scene nodes newest first: a child goes before its parent (removing a parent
+    removes its children, and removing a removed node again is an error)."""
+    for h in reversed(handles):
+        h.remove()
+
+
+def y_range(lo: float, hi: float, min_span: float) -> tuple[float, float] | None:
+    """A fixed y range for a plot whose data spans less than min_span, None to let the plot
+    scale itself. uPlot's own range collapses on near-constant data (a blank plot while ROP is
+    constant to 1e-9; tick labels "30 30 30" for WOB within a millinewton). The centre is
+    rounded to a quarter of min_span, so the range stays put while the value hovers, and the
+    range (2 × min_span wide) always holds the data."""
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi - lo >= min_span:
+        return None
+    step = min_span / 4.0
+    c = round((lo + hi) / 2.0 / step) * step
+    return (c - min_span, c + min_span)
 
 
 def thin(points: np.ndarray, n: int) -> np.ndarray:
@@ -88,10 +114,7 @@ class GrowingPath:
         self.n_points = 0
 
     def clear(self) -> None:
-        for h in self.nodes:
-            h.remove()
-        if self.tail_node is not None:
-            self.tail_node.remove()
+        remove_all(self.nodes + ([] if self.tail_node is None else [self.tail_node]))
         self.nodes, self.tail, self.tail_node, self.n_points = [], [], None, 0
 
     def add(self, p: np.ndarray) -> None:
@@ -135,8 +158,7 @@ class BHABody:
 
     def build(self, l1_m: float, l2_m: float, alpha_rad: float) -> None:
         sc = self.server.scene
-        for h in self.parts:
-            h.remove()
+        remove_all(self.parts)
         self.l1, self.l2 = l1_m, l2_m
         t, op = self.tint, self.opacity
         n = self.name
@@ -220,26 +242,26 @@ class Scene:
         self.bit_frame = sc.add_frame(
             "/bit_frame", axes_length=0.06, axes_radius=0.0025, origin_radius=0.004
         )
-        self.ref_point = sc.add_icosphere("/aim", radius=0.006, color=(120, 180, 255))
+        self.ref_point = sc.add_icosphere("/aim", radius=0.006, color=C_AIM)
         self._buf = {
             k: deque(maxlen=PLOT_WINDOW_TICKS) for k in ("t", "wob", "rop", "hm", "tdc", "td")
         }
         self._last_plot = 0.0
         self._last_status = 0.0
+        self.alpha_rad = 0.0
         self._build_gui()
 
     # ------------------------------------------------------------------ static geometry
-    def new_run(self, twin: Twin) -> None:
+    def new_run(self, info: RunInfo) -> None:
         sc = self.server.scene
-        for h in self.static:
-            h.remove()
+        remove_all(self.static)
         self.static = []
         self.true_path.clear()
         self.est_path.clear()
         for b in self._buf.values():
             b.clear()
-        targets = twin.targets_i
-        pilot = twin.sc.operation.pilot_depth_m
+        targets = info.targets_i
+        pilot = info.scenario.operation.pilot_depth_m
         lo = np.minimum(targets.min(axis=0), 0.0) - 0.08
         hi = np.maximum(targets.max(axis=0), 0.0) + 0.08
         lo[2], hi[2] = 0.0, float(targets[:, 2].max()) + 0.1
@@ -293,7 +315,7 @@ class Scene:
                 position=(0.0, 0.0, pilot / 2),
             )
         )
-        ref = thin(np.asarray(twin.path.points_i, dtype=float), 400)
+        ref = thin(np.asarray(info.path.points_i, dtype=float), 400)
         ref = np.vstack([[0.0, 0.0, 0.0], ref])
         self.static.append(
             sc.add_line_segments(
@@ -322,38 +344,43 @@ class Scene:
                     font_screen_scale=1.2,
                 )
             )
-        bha = twin.sc.bha
-        self.bha_true.build(bha.l1_m, bha.l2_m, twin.params.alpha_rad)
-        self.bha_est.build(bha.l1_m, bha.l2_m, twin.params.alpha_rad)
-        x0 = np.array([0.0, 0.0, -twin.sc.rig.start_height_m])
+        bha = info.scenario.bha
+        self.alpha_rad = info.bent_angle_rad
+        self.bha_true.build(bha.l1_m, bha.l2_m, info.bent_angle_rad)
+        self.bha_est.build(bha.l1_m, bha.l2_m, info.bent_angle_rad)
+        x0 = np.array([0.0, 0.0, -info.scenario.rig.start_height_m])
         self.bha_true.pose(x0, 0.0, 0.0, 0.0)
         self.bha_est.pose(x0, 0.0, 0.0, 0.0)
         cam = self.server.initial_camera
         cam.look_at = (float(centre[0]), float(centre[1]), 0.45 * float(hi[2]))
         cam.position = (float(centre[0]) - 0.5, float(centre[1]) + 0.65, -0.12)
         cam.up = (0.0, 0.0, -1.0)
-        self._refresh_controls(twin)
+        self._refresh_controls(info)
 
-    def new_bent_angle(self, twin: Twin) -> None:
-        self.bha_true.set_bent_angle(twin.params.alpha_rad)
-        self.bha_est.set_bent_angle(twin.params.alpha_rad)
+    def new_bent_angle(self, alpha_rad: float) -> None:
+        """Another bent sub fitted (α in rad)."""
+        self.alpha_rad = alpha_rad
+        self.bha_true.set_bent_angle(alpha_rad)
+        self.bha_est.set_bent_angle(alpha_rad)
 
     # ------------------------------------------------------------------ per iteration
-    def update(self, frames: list, twin: Twin, status: dict) -> None:
+    def update(self, frames: list, record: RunRecorder, status: dict) -> None:
+        """Draw the new Frames; `record` is the run so far (its last Frame and transitions)."""
         now = time.perf_counter()
         b = self._buf
         for f in frames:
             self.est_path.add(f.est_pos_i)
             if f.truth is not None:
-                tr = f.truth
-                self.true_path.add(np.array([tr["x_m"], tr["y_m"], tr["z_m"]]))
+                self.true_path.add(f.truth.pos_i)
             b["t"].append(f.t_s)
             b["wob"].append(f.wob_n)
             b["rop"].append(m_s_to_cm_min(f.est_rop_m_s))
             b["hm"].append(f.hm_pos_m * 100.0)  # cm
             b["tdc"].append(f.cmd_td_rpm)
             b["td"].append(f.td_rpm)
-        f = frames[-1] if frames else twin.last_frame
+        f = frames[-1] if frames else record.last
+        if f is not None and f.bent_angle_rad != self.alpha_rad:
+            self.new_bent_angle(f.bent_angle_rad)
         with self.server.atomic():
             self.true_path.flush()
             self.est_path.flush()
@@ -363,28 +390,24 @@ class Scene:
                 self.bit_frame.position = np.asarray(f.est_pos_i, dtype=float)
                 self.bit_frame.wxyz = _wxyz(rot_i_body(float(e[0]), float(e[1]), float(e[2])))
                 if f.truth is not None:
-                    tr = f.truth
-                    self.bha_true.pose(
-                        np.array([tr["x_m"], tr["y_m"], tr["z_m"]]),
-                        tr["phi"],
-                        tr["theta"],
-                        tr["psi"],
-                    )
+                    e = f.truth.euler
+                    self.bha_true.pose(f.truth.pos_i, float(e[0]), float(e[1]), float(e[2]))
                 if f.aim_pos_i is not None:
                     self.ref_point.position = np.asarray(f.aim_pos_i, dtype=float)
                 self.ref_point.visible = f.aim_pos_i is not None
             if now - self._last_status >= STATUS_PERIOD_S:
                 self._last_status = now
-                self._show_status(f, twin, status)
+                self._show_status(f, record, status)
             if now - self._last_plot >= PLOT_PERIOD_S and len(b["t"]) >= 2:
                 self._last_plot = now
-                self._plot(twin)
+                self._plot(record)
         self.server.flush()
 
     # ------------------------------------------------------------------ GUI
     def _build_gui(self) -> None:
         gui = self.server.gui
         self.md_status = gui.add_markdown("**drilltwin** starting …")
+        gui.add_html(legend_html())
         with gui.add_folder("Run"):
             self.b_start = gui.add_button("Start", icon=viser.Icon.PLAYER_PLAY)
             self.b_pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
@@ -406,10 +429,12 @@ class Scene:
             self.b_scen = gui.add_button("Load scenario (new run)")
         with gui.add_folder("Plots"):
             # Rolling plots: x is seconds before now on a fixed range, so the client's x scale
-            # never has to follow a moving window; the timeline runs from 0 to now.
+            # never has to follow a moving window. y scales itself, except on near-constant
+            # data (see y_range). The timeline's x runs from 0 to a round time ahead of now,
+            # doubled when the run reaches it (the client pins an x range when it builds the
+            # chart: an open end would stay where it was when the client joined).
             window = PLOT_WINDOW_S
-            x = uplot.Scale(time=False, range=(-window, 0.0))
-            kw = {"scales": {"x": x}, "aspect": 2.2}
+            self._x_scale = uplot.Scale(time=False, range=(-window, 0.0))
             z = np.zeros(2)
             x0 = np.array([-window, 0.0])
 
@@ -421,7 +446,8 @@ class Scene:
                         *(uplot.Series(label=lab, stroke=col) for lab, col in series),
                     ),
                     title=title,
-                    **kw,
+                    scales={"x": self._x_scale},
+                    aspect=2.2,
                 )
 
             self.p_wob = rolling("WOB", ("WOB (N)", "orange"))
@@ -430,11 +456,13 @@ class Scene:
             self.p_td = rolling(
                 "Top-drive command", ("TD cmd (RPM)", "violet"), ("TD (RPM)", "gray")
             )
+            self._y_fixed: dict[str, tuple[float, float] | None] = dict.fromkeys(MIN_SPAN)
+            self._timeline_end = TIMELINE_MIN_S
             self.p_modes = gui.add_uplot(
                 (np.array([0.0, 1.0]), z),
                 (uplot.Series(label="t (s)"), uplot.Series(label="state #", stroke="yellow")),
                 title="State timeline",
-                scales={"x": uplot.Scale(time=False, range=(0.0, None))},
+                scales=self._timeline_scales(),
                 aspect=2.2,
             )
             gui.add_markdown(
@@ -444,11 +472,11 @@ class Scene:
         self.md_transitions = gui.add_markdown("")
         self._wire_callbacks()
 
-    def _refresh_controls(self, twin: Twin) -> None:
-        sc = twin.sc
+    def _refresh_controls(self, info: RunInfo) -> None:
+        sc = info.scenario
         angles = [f"{a:g}" for a in sc.bha.bent_angles_available_deg]
         self.d_bent.options = angles
-        now = f"{math.degrees(twin.params.alpha_rad):g}"
+        now = f"{math.degrees(info.bent_angle_rad):g}"
         self.d_bent.value = now if now in angles else angles[0]
         self.d_ctrl.options = controllers_available()
         self.d_ctrl.value = sc.controller.kind
@@ -538,7 +566,7 @@ class Scene:
                 return
             report(event, "Scenario", s.rebuild(scenario=sc, what=f"scenario {sc.name}"))
 
-    def _show_status(self, f, twin: Twin, status: dict) -> None:
+    def _show_status(self, f, record: RunRecorder, status: dict) -> None:
         if int(self.s_speed.value) != int(status["speed"]):
             self.s_speed.value = int(status["speed"])
         if f is None:
@@ -557,13 +585,13 @@ class Scene:
         )
         rows = [
             f"| {tr.t_s:.1f} | {tr.to_mode.replace('_', ' ').lower()} | {tr.reason} |"
-            for tr in twin.supervisor.transitions[-6:][::-1]
+            for tr in record.transitions[-6:][::-1]
         ]
         self.md_transitions.content = "| t (s) | state | reason |\n|---|---|---|\n" + "\n".join(
             rows
         )
 
-    def _plot(self, twin: Twin) -> None:
+    def _plot(self, record: RunRecorder) -> None:
         b = self._buf
         n = len(b["t"])
         idx = np.linspace(0, n - 1, min(n, PLOT_POINTS)).round().astype(int)
@@ -573,14 +601,77 @@ class Scene:
 
         t = col("t")
         t = t - t[-1]
-        self.p_wob.data = (t, col("wob"))
-        self.p_rop.data = (t, col("rop"))
-        self.p_hm.data = (t, col("hm"))
-        self.p_td.data = (t, col("tdc"), col("td"))
+        series = {
+            "wob": (col("wob"),),
+            "rop": (col("rop"),),
+            "hm": (col("hm"),),
+            "td": (col("tdc"), col("td")),
+        }
+        handles = {"wob": self.p_wob, "rop": self.p_rop, "hm": self.p_hm, "td": self.p_td}
+        for k, ys in series.items():
+            self._set_y_range(k, handles[k], ys)
+            handles[k].data = (t, *ys)
         xs, ys = [0.0], [0]
-        for tr in twin.supervisor.transitions:
+        for tr in record.transitions:
             xs += [tr.t_s, tr.t_s]
             ys += [ys[-1], MODES.index(tr.to_mode)]
-        xs.append(float(twin.t))
+        xs.append(max(float(record.t_end_s), xs[-1] + 0.1))
         ys.append(ys[-1])
+        end = timeline_end(xs[-1])
+        if end != self._timeline_end:
+            self._timeline_end = end
+            self.p_modes.scales = self._timeline_scales()
         self.p_modes.data = (np.array(xs), np.array(ys, dtype=float))
+
+    def _timeline_scales(self) -> dict:
+        return {
+            "x": uplot.Scale(time=False, range=(0.0, self._timeline_end)),
+            "y": uplot.Scale(range=(-0.5, len(MODES) - 0.5)),
+        }
+
+    def _set_y_range(self, key: str, handle, ys: tuple[np.ndarray, ...]) -> None:
+        """Fix the plot's y range while its data is near-constant, free it otherwise (a change
+        of range rebuilds the chart on the client, so it is sent only when it changes)."""
+        finite = np.concatenate(ys)
+        finite = finite[np.isfinite(finite)]
+        want = None if finite.size == 0 else y_range(finite.min(), finite.max(), MIN_SPAN[key])
+        if want == self._y_fixed[key]:
+            return
+        self._y_fixed[key] = want
+        scales = {"x": self._x_scale}
+        if want is not None:
+            scales["y"] = uplot.Scale(range=want)
+        handle.scales = scales
+
+
+def timeline_end(t_s: float) -> float:
+    """End of the state timeline's x axis for a run at t_s: TIMELINE_MIN_S doubled until > t_s."""
+    end = TIMELINE_MIN_S
+    while end <= t_s:
+        end *= 2.0
+    return end
+
+
+def legend_html() -> str:
+    """The colours of the 3-D view, from the same constants the scene draws with."""
+
+    def swatch(rgb, label: str, round_: bool = False) -> str:
+        shape = (
+            "width:0.8em;height:0.8em;border-radius:50%" if round_ else "width:1.8em;height:0.3em"
+        )
+        return (
+            f'<span style="display:inline-flex;align-items:center;gap:0.4em;margin-right:0.9em">'
+            f'<span style="display:inline-block;{shape};background:rgb{tuple(rgb)}"></span>'
+            f"{label}</span>"
+        )
+
+    items = [
+        swatch(C_TRUE, "true path (simulation; the solid BHA)"),
+        swatch(C_EST, "estimated path (EKF; the see-through green BHA)"),
+        swatch(C_REF, "reference path"),
+        swatch(C_TARGET, "targets", round_=True),
+        swatch(C_AIM, "aim point of the controller", round_=True),
+    ]
+    return (
+        '<div style="font-size:0.8em;line-height:1.8;padding:0 0.6em">' + "".join(items) + "</div>"
+    )

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from sim_core.survey_mode import inc_az, inc_az_jacobian
+from sim_core.telemetry import sym3_matrix
 
 
 def nees(error: np.ndarray, cov: np.ndarray) -> float:
@@ -82,12 +83,6 @@ def self_grade(
 
 
 # ----------------------------------------------------------------------------- one run's grades
-def _sym(v: np.ndarray) -> np.ndarray:
-    """3×3 symmetric matrix from its (xx, yy, zz, xy, xz, yz) parts."""
-    xx, yy, zz, xy, xz, yz = (float(a) for a in v)
-    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-
-
 def run_grades(frames: list, min_distance_m: float = 0.10) -> dict:
     """Grades of one simulated run from its Frames (truth known).
 
@@ -128,12 +123,12 @@ def run_grades(frames: list, min_distance_m: float = 0.10) -> dict:
     ia_e = inc_az(th, ps)
     ia_t = inc_az(float(last.truth.euler[1]), float(last.truth.euler[2]))
     jac = inc_az_jacobian(th, ps)
-    cov_tp = _sym(last.est_euler_cov)[1:3, 1:3]
+    cov_tp = sym3_matrix(last.est_euler_cov)[1:3, 1:3]
     cov_ia = jac @ cov_tp @ jac.T
     d_inc = float(ia_e[0] - ia_t[0])
     d_az = math.remainder(float(ia_e[1] - ia_t[1]), 2.0 * math.pi)
     return {
-        "nees_pos": nees(e, _sym(last.est_pos_cov_i)),
+        "nees_pos": nees(e, sym3_matrix(last.est_pos_cov_i)),
         "nees_inc": d_inc**2 / cov_ia[0, 0],
         "nees_az": d_az**2 / cov_ia[1, 1],
         "roll_bias_deg": math.degrees(float(np.mean(roll))) if roll else math.nan,

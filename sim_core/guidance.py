@@ -290,48 +290,6 @@ def guidance_for_targets(
 
 
 # ----------------------------------------------------------------------------- hole direction
-TANGENT_MEMORY_M = 0.003  # hole direction: exponential memory over this much new hole
-
-
-class HoleDirection:
-    """Hole direction at the bit in {I}: an exponential memory, over TANGENT_MEMORY_M of new
-    hole, of the direction the bit drilled each step (vertical before the bit moves).
-
-    `update_attitude` feeds the bit direction R·Ry(α)·e1 of an attitude (φ, θ, ψ) in {Ic} with
-    the step's MD increment: the direction the model drills in, free of the position noise of
-    the increments themselves (for the estimate: the filter's attitude; for the truth: the true
-    attitude and the true increment). `update` feeds a bit position instead and uses its
-    increment (the direction of the bit's recent motion).
-    """
-
-    def __init__(self, memory_m: float = TANGENT_MEMORY_M) -> None:
-        self.memory = memory_m
-        self.v = np.array([0.0, 0.0, 1.0]) * memory_m
-        self.last_i = np.zeros(3)
-
-    def update(self, bit_i: np.ndarray) -> np.ndarray:
-        """Feed the bit position now; returns the unit hole direction."""
-        d = bit_i - self.last_i
-        step = math.sqrt(float(d @ d))
-        if step > 0.0:
-            self.v = self.v * math.exp(-step / self.memory) + d
-            self.last_i = bit_i
-        return self.unit
-
-    def update_attitude(
-        self, phi: float, theta: float, psi: float, alpha_rad: float, md_increment_m: float
-    ) -> np.ndarray:
-        """Feed the attitude ({Ic}, rad) and the MD drilled this step (m); returns the unit."""
-        if md_increment_m > 0.0:
-            d = bit_direction_i(phi, theta, psi, alpha_rad)
-            self.v = self.v * math.exp(-md_increment_m / self.memory) + md_increment_m * d
-        return self.unit
-
-    @property
-    def unit(self) -> np.ndarray:
-        return self.v / math.sqrt(float(self.v @ self.v))
-
-
 def bit_direction_jacobian(phi: float, theta: float, psi: float, alpha_rad: float) -> np.ndarray:
     """∂(bit direction in {I})/∂(φ, θ, ψ), 3×3 (central differences of `bit_direction_i`)."""
     h = 1e-6

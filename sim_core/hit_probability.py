@@ -15,6 +15,11 @@ and the covariance carried along it, to first order in the errors, over the arc 
     (T = s/ROP the drilling time left to the target).
 At the target's depth s = 0: the estimate's own crossing and its covariance.
 
+The well ends where the estimated bit reaches the last target's TVD (`end_tvd_m`): a target
+whose plane the hole would cross only beyond that is passed closest at the well's end point,
+and there the miss is the 3-D distance |p_end − T|, its probability over the ball of radius r
+(`probability_within_ball`, a fixed quasi-random set of normal points).
+
 `probability_within` integrates the 2-D Gaussian of the crossing over the disc of radius r
 around T: in the covariance's principal axes (u, v), independent normals, and
     P = ∫ φ_u(u)·[Φ((√(r² − u²) − μ_v)/σ_v) − Φ((−√(r² − u²) − μ_v)/σ_v)] du
@@ -27,10 +32,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import ndtr
+from scipy.special import ndtr, ndtri
+from scipy.stats import qmc
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(96)
 _SIGMA_FLOOR = 1e-9  # m
+# standard normal points in 3-D for the ball probability: scrambled Sobol (fixed seed)
+_BALL_Z = ndtri(np.clip(qmc.Sobol(d=3, scramble=True, seed=0).random(4096), 1e-12, 1 - 1e-12))
 
 
 def plane_basis(t_i: np.ndarray) -> np.ndarray:
@@ -68,6 +76,14 @@ def probability_within(mean_2d: np.ndarray, cov_2d: np.ndarray, radius_m: float)
     return min(1.0, max(0.0, val))
 
 
+def probability_within_ball(mean_3d: np.ndarray, cov_3d: np.ndarray, radius_m: float) -> float:
+    """P(|X| ≤ r) for X ~ N(mean, cov) in 3-D (m, m²), over 4096 fixed quasi-random points."""
+    w, v = np.linalg.eigh(np.asarray(cov_3d, dtype=float))
+    ell = v * np.sqrt(np.clip(w, 0.0, None))
+    x = np.asarray(mean_3d, dtype=float) + _BALL_Z @ ell.T
+    return float(np.mean(np.einsum("ij,ij->i", x, x) <= radius_m**2))
+
+
 @dataclass(frozen=True)
 class Crossing:
     """Where the hole is forecast to pass a target: the closest approach and its covariance."""
@@ -78,19 +94,25 @@ class Crossing:
     cov_2d: np.ndarray  # its covariance, m²
     normal_i: np.ndarray  # hole direction at the crossing (the target plane's normal)
     arc_length_m: float  # from the bit to the crossing, m (0 at the target's depth)
+    offset_3d: np.ndarray | None = None  # at the well's end short of the plane: p_end − T
+    cov_3d: np.ndarray | None = None  # and its 3-D covariance, m²
 
     @property
     def miss_m(self) -> float:
         """Forecast miss |c − T|, m."""
-        return float(np.linalg.norm(self.offset_2d))
+        off = self.offset_2d if self.offset_3d is None else self.offset_3d
+        return float(np.linalg.norm(off))
 
     @property
     def sigma_m(self) -> float:
         """√(trace) of the crossing covariance, m."""
-        return math.sqrt(max(float(np.trace(self.cov_2d)), 0.0))
+        cov = self.cov_2d if self.cov_3d is None else self.cov_3d
+        return math.sqrt(max(float(np.trace(cov)), 0.0))
 
     def probability(self, radius_m: float) -> float:
         """P(the bit passes within `radius_m` of the target)."""
+        if self.offset_3d is not None:
+            return probability_within_ball(self.offset_3d, self.cov_3d, radius_m)
         return probability_within(self.offset_2d, self.cov_2d, radius_m)
 
 
@@ -112,11 +134,13 @@ def forecast_crossing(
     target_i: np.ndarray,
     bha_dls_rad_m: float,
     noise: ProcessNoise,
+    end_tvd_m: float | None = None,
 ) -> Crossing:
     """Forecast crossing of target `k` from the bit at `p_i` with hole direction `t_i`.
 
-    `cov_pt_i` is the 6×6 covariance of (p, t) in {I} (m², m·rad, rad²). See the module
-    docstring for the arc and the first-order covariance carried along it.
+    `cov_pt_i` is the 6×6 covariance of (p, t) in {I} (m², m·rad, rad²); `end_tvd_m` the TVD
+    where the well ends (None: it goes on). See the module docstring for the arc and the
+    first-order covariance carried along it.
     """
     p = np.asarray(p_i, dtype=float)
     t = np.asarray(t_i, dtype=float)
@@ -134,6 +158,10 @@ def forecast_crossing(
         need = 2.0 * across / dist**2 if dist > 0.0 else 0.0
         kappa = min(need, bha_dls_rad_m)
         s = _closest_arc_length(d, t, n, kappa)
+    s_end = math.inf if end_tvd_m is None else _arc_length_to_tvd(p, t, n, kappa, end_tvd_m)
+    at_end = s > s_end
+    if at_end:
+        s = s_end
     if kappa > 1e-12:
         a, b = math.sin(kappa * s) / kappa, (1.0 - math.cos(kappa * s)) / kappa
         c = p + a * t + b * n
@@ -152,6 +180,10 @@ def forecast_crossing(
     proj = np.eye(3) - np.outer(t_c, t_c)
     cov += noise.w_pos_m2_s * time_s * proj
     cov += noise.w_angle_rad2_s * noise.rop_m_s**2 * time_s**3 / 3.0 * proj
+    if at_end:  # the well ends short of the target plane: the end point, in 3-D
+        cov += (noise.w_pos_m2_s * time_s) * np.outer(t_c, t_c)  # along the hole too
+        basis = plane_basis(t_c)
+        return Crossing(k, c, basis @ (c - tgt), basis @ cov @ basis.T, t_c, s, c - tgt, cov)
     basis = plane_basis(t_c)
     off = basis @ (c - tgt)
     if s == 0.0:  # closest approach of the straight line through p along t
@@ -160,35 +192,40 @@ def forecast_crossing(
     return Crossing(k, c, off, basis @ cov @ basis.T, t_c, s)
 
 
-def _closest_arc_length(d: np.ndarray, t: np.ndarray, n: np.ndarray, kappa: float) -> float:
-    """Arc length s ≥ 0 along the arc (t, n, κ) at the closest approach to d (golden section)."""
-    dist = float(np.linalg.norm(d))
-    hi = dist * 1.6 + 1e-9
-    if kappa > 1e-12:
-        hi = min(hi, math.pi / kappa)
-
-    def f(s: float) -> float:
+def _arc_length_to_tvd(p: np.ndarray, t: np.ndarray, n: np.ndarray, kappa: float, tvd: float):
+    """Arc length (≥ 0) at which the arc (p, t, n, κ) reaches TVD `tvd` (Newton from the
+    straight-line guess; inf when it does not descend there)."""
+    dz = tvd - float(p[2])
+    if dz <= 0.0:
+        return 0.0
+    if t[2] <= 1e-9:
+        return math.inf
+    s = dz / float(t[2])
+    for _ in range(8):
         if kappa > 1e-12:
-            q = (math.sin(kappa * s) / kappa) * t + ((1.0 - math.cos(kappa * s)) / kappa) * n
+            z = (math.sin(kappa * s) / kappa) * t[2] + ((1.0 - math.cos(kappa * s)) / kappa) * n[2]
+            dzds = math.cos(kappa * s) * t[2] + math.sin(kappa * s) * n[2]
         else:
-            q = s * t
-        e = d - q
-        return float(e @ e)
+            z, dzds = s * t[2], t[2]
+        if dzds <= 1e-9:
+            return math.inf
+        s -= (z - dz) / dzds
+    return max(s, 0.0)
 
-    lo = 0.0
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-    fa, fb = f(a), f(b)
-    for _ in range(60):
-        if fa < fb:
-            hi, b, fb = b, a, fa
-            a = hi - g * (hi - lo)
-            fa = f(a)
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + g * (hi - lo)
-            fb = f(b)
-    return 0.5 * (lo + hi)
+
+def _closest_arc_length(d: np.ndarray, t: np.ndarray, n: np.ndarray, kappa: float) -> float:
+    """Arc length s ≥ 0 along the arc (t, n, κ) at the closest approach to d.
+
+    In the arc's plane, with a = d·t and b = d·n, the arc is the circle of radius 1/κ about
+    (0, 1/κ) and q(s) − centre = (sin κs, −cos κs)/κ: the closest point looks from the centre
+    towards (a, b), κs = atan2(a, 1/κ − b), taken on [0, π]. Straight (κ = 0): s = max(a, 0).
+    """
+    a = float(d @ t)
+    if kappa <= 1e-12:
+        return max(a, 0.0)
+    b = float(d @ n)
+    ang = math.atan2(a, 1.0 / kappa - b)
+    return max(ang, 0.0) / kappa
 
 
 def brier_score(predicted: np.ndarray, observed: np.ndarray) -> float:
@@ -257,9 +294,10 @@ def target_hit(
     noise: ProcessNoise,
     radii_m: tuple[float, float],
     at_depth: bool = False,
+    end_tvd_m: float | None = None,
 ) -> TargetHit:
     """`forecast_crossing` of target k and its probabilities for (scoring, user) radii."""
-    c = forecast_crossing(k, p_i, t_i, cov_pt_i, target_i, bha_dls_rad_m, noise)
+    c = forecast_crossing(k, p_i, t_i, cov_pt_i, target_i, bha_dls_rad_m, noise, end_tvd_m)
     return TargetHit(
         index=k,
         probability=c.probability(radii_m[0]),

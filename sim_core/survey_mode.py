@@ -52,7 +52,14 @@ from sim_core.config import NoiseConfig, Scenario
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.estimation import Estimate
 from sim_core.frames import bit_direction_i, body_axis_i, inclination_azimuth
-from sim_core.guidance import DEFAULT_MAGNETIC_BELOW_INC_RAD, tool_face_gravity, tool_face_magnetic
+from sim_core.guidance import (
+    DEFAULT_MAGNETIC_BELOW_INC_RAD,
+    TargetGuidance,
+    guidance_for_targets,
+    tool_face_gravity,
+    tool_face_magnetic,
+)
+from sim_core.model import ModelParams, ParamStore, as_store
 from sim_core.plant import Command
 from sim_core.sensors import Measurement, gravity_tilt_angles
 from sim_core.survey import SurveyStation, dls_rad_m, minimum_curvature
@@ -99,7 +106,7 @@ class SurveyRecord:
     qc_reason: str = ""
     retakes: int = 0
     position_i: tuple[float, float, float] | None = None  # by minimum curvature, {I}
-    guidance: list = field(default_factory=list)  # from this station projected to the bit
+    guidance: list[TargetGuidance] = field(default_factory=list)  # from this station, at the bit
     error: StationError | None = None  # the error model's tilt errors at this station
     position_cov_i: np.ndarray | None = None  # 3×3 (m²) of position_i, error model
 
@@ -267,9 +274,9 @@ def station_error(
 class SurveyTaker:
     """Collects the IMU over one measuring window and turns it into a `SurveyRecord`."""
 
-    def __init__(self, sc: Scenario, alpha_rad: float):
+    def __init__(self, sc: Scenario, store: ParamStore | ModelParams):
         self.sc = sc
-        self.alpha = alpha_rad
+        self.store = as_store(store)
         self.offset = sensor_offset_m(sc)
         self.start()
 
@@ -293,6 +300,10 @@ class SurveyTaker:
         if m.mag_b is not None:
             self.mag.append(np.asarray(m.mag_b, dtype=float))
 
+    def mean_reading(self) -> np.ndarray:
+        """Mean IMU reading (φ_m, θ_m, ψ_m) over the window, rad."""
+        return np.array([np.mean(self.phi), np.mean(self.theta), np.mean(self.psi)])
+
     def finish(
         self, t_s: float, est: Estimate, retakes: int = 0, offset_m: float | None = None
     ) -> SurveyRecord:
@@ -314,7 +325,7 @@ class SurveyTaker:
         sig = np.sqrt(np.diag(err.inc_az_cov()))
         t_i = body_axis_i(theta, psi)
         inc, az = inclination_azimuth(t_i)
-        bend = bit_direction_i(phi, theta, psi, self.alpha)
+        bend = bit_direction_i(phi, theta, psi, self.store.params.alpha_rad)  # the BHA now
         bend = bend - float(bend @ t_i) * t_i
         if inc < DEFAULT_MAGNETIC_BELOW_INC_RAD:
             tf, tf_mode = tool_face_magnetic(bend), "magnetic"
@@ -490,3 +501,72 @@ class SurveyLog:
         bit = SurveyStation(md_m=bit_md_m, inclination_rad=inc, azimuth_rad=az)
         p = minimum_curvature([last, bit], pos[-1])[-1]
         return p, bit
+
+
+# ----------------------------------------------------------------------------- the SURVEY mode
+def survey_guidance(
+    log: SurveyLog, est: Estimate, tangent_i: np.ndarray, targets_i: np.ndarray, dls_rad_m: float
+) -> list[TargetGuidance]:
+    """Guidance from the last survey station projected to the bit (empty before one)."""
+    if not len(log):
+        return []
+    p, st = log.projected_to_bit(est.md_m, tangent_i)
+    return guidance_for_targets(p, st.tangent_i, targets_i, dls_rad_m)
+
+
+class SurveyStage:
+    """What the twin does in SURVEY: the taker's measuring window, quality control and retakes,
+    the booking into the well's survey log and, optionally, the estimator's update with the
+    station (the mean reading with its covariance R/N, in place of the window's readings)."""
+
+    def __init__(self, sc: Scenario, store: ParamStore, estimator, targets_i: np.ndarray):
+        self.sc = sc
+        self.store = store
+        self.estimator = estimator
+        self.targets_i = targets_i
+        self.taker = SurveyTaker(sc, store)
+        self.reset()
+
+    def reset(self) -> None:
+        self.log = SurveyLog()
+        self.taker.start()
+        self._measuring = False  # the supervisor's stage was "measure" when this tick began
+
+    @property
+    def holds_imu(self) -> bool:
+        """This tick's IMU reading goes into a station that will update the estimator: the
+        estimator must only predict with it (the station carries it, once)."""
+        return self._measuring and self.sc.operation.survey_update_estimator
+
+    def step(self, ctx: ControlContext, simple, sup) -> tuple[ControlOutput, SurveyRecord | None]:
+        """One tick in SURVEY: the command, and the record booked this tick (if any).
+
+        The station averages the readings of the ticks that began in the "measure" stage,
+        the window closing on the tick the supervisor reports it ready.
+        """
+        booked = None
+        if sup.entered:
+            self.taker.start()
+        if self._measuring:
+            self.taker.add(ctx.meas, ctx.est)
+        if sup.survey_ready:
+            booked = self._book(ctx, sup)
+        self._measuring = sup.survey_stage == "measure"
+        return survey_command(ctx, simple, sup.survey_stage), booked
+
+    def _book(self, ctx: ControlContext, sup) -> SurveyRecord | None:
+        est = ctx.est
+        rec = self.taker.finish(
+            ctx.t_s, est, retakes=sup.survey_retakes, offset_m=sup.sensor_offset()
+        )
+        if not rec.qualified and sup.retake_survey(ctx.t_s, rec.qc_reason):
+            self.taker.start()
+            return None
+        self.log.add(rec)
+        if rec.position_i is None:
+            return rec
+        dls = self.store.params.dls_rad_m
+        rec.guidance = survey_guidance(self.log, est, ctx.tangent_i, self.targets_i, dls)
+        if self.sc.operation.survey_update_estimator:
+            self.estimator.station_update(self.taker.mean_reading(), rec.n_samples)
+        return rec

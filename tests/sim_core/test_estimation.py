@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sim_core.config import EstimatorConfig, NoiseConfig, Scenario
+from sim_core.consistency import run_grades
 from sim_core.estimation import (
     _FUNCTIONS,
     N_STATES,
@@ -120,16 +121,17 @@ def test_bias_states_learn_the_accelerometer_bias_while_rotating(scenario):
     np.testing.assert_allclose(f.est_bias, [0.05, 0.05], atol=0.008)
 
 
-def test_without_bias_states_the_estimate_drifts_more(scenario):
+def test_without_bias_states_the_attitude_is_wrong_and_the_well_worse(scenario):
     sc = scenario("s3-competition-noisy")
     a = run_scenario("s3-competition-noisy")
     sc2 = sc.model_copy(
         update={"estimator": sc.estimator.model_copy(update={"estimate_bias": False})}
     )
     b = Twin(sc2).run()
-    drift_a = np.linalg.norm(a.true_path_i[-1] - a.est_path_i[-1])
-    drift_b = np.linalg.norm(b.true_path_i[-1] - b.est_path_i[-1])
-    assert drift_b > 2.0 * drift_a
+    ga, gb = run_grades(a.frames), run_grades(b.frames)
+    # the unmodelled 0.05 g bias tilts the estimated BHA far outside its covariance
+    assert ga["nees_inc"] < 10.0 < 100.0 < gb["nees_inc"]
+    assert b.summary["score_actual"] > a.summary["score_actual"]
 
 
 def test_casadi_backend_agrees_with_filterpy(scenario):

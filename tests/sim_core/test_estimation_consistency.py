@@ -19,9 +19,11 @@ import statistics
 import numpy as np
 import pytest
 
+from sim_core.config import load_scenario
 from sim_core.consistency import nees_band, run_grades
 from sim_core.hit_probability import brier_score, reliability_table
 from sim_core.twin import Twin
+from tests.conftest import SCENARIOS
 
 SEEDS = range(20)
 
@@ -29,8 +31,8 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def runs(scenario):
-    sc = scenario("s3-competition-noisy")
+def runs():
+    sc = load_scenario(SCENARIOS / "s3-competition-noisy.yaml")
     out = []
     for seed in SEEDS:
         res = Twin(sc, seed=seed).run()
@@ -99,6 +101,7 @@ def test_tool_face_to_set_from_the_estimate_matches_the_truth(runs):
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="measured 3.4 °/m: the plant's position process noise (w_pos = 1e-8 m²/s) moves the "
     "true bit by a random walk no sensor sees (≈1.6 mm per axis by mid-run); with w_pos = 0 "
     "the same filter gives 0.75 °/m",

@@ -102,3 +102,28 @@ def test_calibration_tools():
     assert rows[0]["mean_predicted"] == pytest.approx(0.10)
     assert rows[4]["observed"] == pytest.approx(1.0)
     assert math.isnan(rows[1]["observed"])
+
+
+def test_ball_probability_of_a_centred_isotropic_gaussian_is_chi_square_3():
+    from scipy.stats import chi2
+
+    from sim_core.hit_probability import probability_within_ball
+
+    for sigma in (2e-3, 1e-2):
+        got = probability_within_ball(np.zeros(3), np.eye(3) * sigma**2, 0.01)
+        assert got == pytest.approx(chi2.cdf((0.01 / sigma) ** 2, 3), abs=3e-3)
+
+
+def test_a_target_beyond_the_wells_end_is_missed_by_the_end_point():
+    t = np.array([0.0, 0.0, 1.0])
+    cov = np.zeros((6, 6))
+    cov[0:3, 0:3] = np.eye(3) * 1e-8
+    target = np.array([0.004, 0.0, 0.30])
+    c = forecast_crossing(0, np.zeros(3), t, cov, target, 0.0, ProcessNoise(), end_tvd_m=0.29)
+    assert c.arc_length_m == pytest.approx(0.29, rel=1e-6)
+    assert c.miss_m == pytest.approx(np.hypot(0.004, 0.01), rel=1e-6)  # 3-D, end point
+    assert c.probability(0.0100) == pytest.approx(0.0, abs=1e-3)
+    assert c.probability(0.0116) == pytest.approx(1.0, abs=1e-3)
+    # a well that goes on passes it at 4 mm
+    on = forecast_crossing(0, np.zeros(3), t, cov, target, 0.0, ProcessNoise(), end_tvd_m=0.4)
+    assert on.miss_m == pytest.approx(0.004, rel=1e-6)
