@@ -174,8 +174,8 @@ SURVEY_COLUMNS = (
 )
 
 
-def _deg(a: float | None) -> float:
-    return math.nan if a is None else math.degrees(a)
+def _deg(a: float | None) -> float | None:
+    return None if a is None or not math.isfinite(a) else math.degrees(a)
 
 
 def survey_table(
@@ -189,8 +189,8 @@ def survey_table(
     DLS of a row is that of the interval ending at the station (0 at the first), in °/m and
     °/30 m. TVD, north, east are z, x, y in {I} (m). The last `n_projected` rows are marked
     kind "projected" (e.g. the station projected to the bit), the others "survey". The σ
-    columns are the error model's 1σ: the station's own (inclination, azimuth; nan when not
-    given) and, with `position_cov_i` (one 3×3 {I} covariance per station, m²), its position's.
+    columns are the error model's 1σ: the station's own (inclination, azimuth; None, an empty
+    cell in the CSV, when not given) and, with `position_cov_i` (one 3×3 {I} covariance per station, m²), its position's.
     """
     pos = minimum_curvature(stations, start_i)
     dls = np.concatenate([[0.0], dls_rad_m(stations)]) if len(stations) else np.zeros(0)
@@ -219,7 +219,7 @@ def survey_table(
 
 def _position_sigmas(cov: Sequence[np.ndarray] | None, k: int) -> dict[str, float]:
     if cov is None or k >= len(cov):
-        return {"sigma_north_m": math.nan, "sigma_east_m": math.nan, "sigma_tvd_m": math.nan}
+        return {"sigma_north_m": None, "sigma_east_m": None, "sigma_tvd_m": None}
     d = np.sqrt(np.clip(np.diag(np.asarray(cov[k], dtype=float)), 0.0, None))
     return {"sigma_north_m": float(d[0]), "sigma_east_m": float(d[1]), "sigma_tvd_m": float(d[2])}
 
@@ -231,7 +231,7 @@ HEADER_DEFAULTS = {
     "total_field_nT": "not given",
     "error_model": "not given",
     "units": "md, tvd, north, east in m; inclination, azimuth in deg; dls in deg/m and deg/30m; "
-    "sigma_* are 1-sigma of the error model (nan: not given)",
+    "sigma_* are 1-sigma of the error model (empty: not given)",
 }
 
 
@@ -280,5 +280,9 @@ def parse_survey_csv(text: str) -> tuple[dict[str, str], list[dict]]:
             lines.append(line)
     rows = []
     for r in csv.DictReader(lines):
-        rows.append({k: (v if k == "kind" else float(v)) for k, v in r.items()})
+        rows.append({k: (v if k == "kind" else _cell(v)) for k, v in r.items()})
     return header, rows
+
+
+def _cell(v: str) -> float | None:
+    return None if v == "" else float(v)

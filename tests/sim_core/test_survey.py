@@ -205,7 +205,7 @@ def test_survey_table_and_csv_roundtrip():
         "sigma_tvd_m",
         "kind",
     ]
-    assert math.isnan(back[0]["sigma_inc_deg"])  # no error model given for these stations
+    assert back[0]["sigma_inc_deg"] is None  # no error model given for these stations
     assert back[-1]["md_m"] == pytest.approx(0.58)
     assert back[-2]["north_m"] == pytest.approx(rows[-1]["north_m"], abs=1e-6)
     # straight projection: last row = previous + 0.08 along the last tangent
