@@ -23,10 +23,13 @@ from sim_core.telemetry import sym3_matrix
 
 
 def nees(error: np.ndarray, cov: np.ndarray) -> float:
-    """eᵀ·P⁻¹·e (dimensionless)."""
+    """eᵀ·P⁻¹·e (dimensionless; nan for a singular P)."""
     e = np.atleast_1d(np.asarray(error, dtype=float))
     p = np.atleast_2d(np.asarray(cov, dtype=float))
-    return float(e @ np.linalg.solve(p, e))
+    try:
+        return float(e @ np.linalg.solve(p, e))
+    except np.linalg.LinAlgError:  # a singular covariance: no finite NEES
+        return math.nan
 
 
 def nees_band(dof: int, runs: int, level: float = 0.95) -> tuple[float, float]:

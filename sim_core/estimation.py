@@ -220,13 +220,13 @@ def _ekf_symbols(dt: float):
     return [xs, td, rop, wob, pv], [x_next, fx, h_next, hx_next]
 
 
-def _build_model(dt: float) -> BufferedFunction:
+def _build_model(dt: float) -> ca.Function:
     """(x̂, ω_td, ROP, WOB, params) → (x̄, F, h(x̄), H(x̄)), for the filterpy back end."""
     ins, outs = _ekf_symbols(dt)
-    return BufferedFunction(ca.Function("ekf_model", ins, outs))
+    return ca.Function("ekf_model", ins, outs)
 
 
-def _build_full_step(dt: float) -> BufferedFunction:
+def _build_full_step(dt: float) -> ca.Function:
     """The whole EKF step as one CasADi function (the "casadi" back end):
 
     P̄ = F·P·Fᵀ + Q,   S = H·P̄·Hᵀ + R,   K = P̄·Hᵀ·S⁻¹,   y = wrap(z − h(x̄))
@@ -246,22 +246,24 @@ def _build_full_step(dt: float) -> BufferedFunction:
     ikh = ca.SX.eye(N_STATES) - k @ hx
     x_post = x_next + k @ y
     p_post = ikh @ p_bar @ ikh.T + k @ r @ k.T
-    return BufferedFunction(ca.Function("ekf_step", [*ins, p, q, r3, z], [x_post, p_post]))
+    return ca.Function("ekf_step", [*ins, p, q, r3, z], [x_post, p_post])
 
 
-_FUNCTIONS: dict[tuple[str, float], BufferedFunction] = {}
+_FUNCTIONS: dict[tuple[str, float], ca.Function] = {}
 
 
 def _functions(kind: str, dt: float) -> BufferedFunction:
-    """The filter's CasADi functions, built once per (kind, dt) in a process.
+    """A filter's own buffered call of its CasADi function ("model" or "step"); the symbolic
+    function is built once per (kind, dt) in a process.
 
-    They take the model parameters as an input, so no parameter change ever rebuilds them.
-    A BufferedFunction's outputs are overwritten by its next call; each EKF copies at once.
+    It takes the model parameters as an input, so no parameter change ever rebuilds it. Each
+    filter has its own buffers (a buffer's outputs are overwritten by its next call, and two
+    twins may step on two threads).
     """
     key = (kind, dt)
     if key not in _FUNCTIONS:
         _FUNCTIONS[key] = _build_model(dt) if kind == "model" else _build_full_step(dt)
-    return _FUNCTIONS[key]
+    return BufferedFunction(_FUNCTIONS[key])
 
 
 def _angle_residual(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -291,7 +293,8 @@ class EKFEstimator:
         self.noise_cfg = noise if noise is not None else NoiseConfig()
         self.nx = N_STATES
         self.model = noise_model(cfg, self.noise_cfg, dt)
-        self._fn = _functions("model" if cfg.backend == "filterpy" else "step", dt)
+        self._model_fn = _functions("model", dt)  # predict only, and the filterpy back end
+        self._fn = self._model_fn if cfg.backend == "filterpy" else _functions("step", dt)
         self._pv_version = -1
         self._pv = np.zeros(len(_PARAM_FIELDS))
         contact = 3.0 * self.noise_cfg.wob_noise_n
@@ -339,7 +342,7 @@ class EKFEstimator:
         self._wob_step = max(m.wob_n, 0.0)
         self.wob = m.wob_n
         if not update:
-            x_next, fx, _, _ = _functions("model", dt)(ekf.x, m.td_rpm, inc / dt, wob, pv)
+            x_next, fx, _, _ = self._model_fn(ekf.x, m.td_rpm, inc / dt, wob, pv)
             ekf.x = x_next.copy()
             ekf.P = fx @ ekf.P @ fx.T + np.diag(q)
             return self.estimate()

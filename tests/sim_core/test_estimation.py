@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
 from sim_core.config import EstimatorConfig, NoiseConfig, Scenario
 from sim_core.consistency import run_grades
 from sim_core.estimation import (
-    _FUNCTIONS,
     N_STATES,
     DepthTracker,
     EKFEstimator,
@@ -64,14 +65,34 @@ def test_a_bent_angle_change_reaches_the_filter_without_a_rebuild():
     est = EKFEstimator(EstimatorConfig(), store, 0.1, 10.0, NOISY)
     other = ModelParams.from_scenario(Scenario(targets=S3), bent_angle_deg=8.0)
     fresh = EKFEstimator(EstimatorConfig(), other, 0.1, 10.0, NOISY)
-    built = dict(_FUNCTIONS)
+    built = (est._fn, est._fn.fn, est._model_fn)
     store.set(other)
     m = Measurement(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 30.0, 0.2, 0.01, 0.0)
     for k in range(50):  # sliding at a fixed tool face: the build comes from the bent angle
         m.t_s, m.hm_pos_m = 0.1 * k, 0.03 + 1e-4 * k
         a, b = est.step(m), fresh.step(m)
     np.testing.assert_allclose(a.x, b.x, atol=1e-15)
-    assert dict(_FUNCTIONS) == built  # nothing was rebuilt
+    assert (est._fn, est._fn.fn, est._model_fn) == built  # nothing was rebuilt
+
+
+def test_two_filters_on_two_threads_do_not_share_buffers():
+    """Each filter calls its CasADi function through its own buffers (twins on threads)."""
+    m = Measurement(0.0, 0.03, 0.0, 30.0, 0.0, 0.0, 30.0, 0.2, 0.01, 0.0)
+    want = EKFEstimator(EstimatorConfig(), PARAMS, 0.1, 10.0, NOISY)
+    ref = [want.step(m).x.copy() for _ in range(300)]
+    out: dict[int, list] = {}
+
+    def run(k: int) -> None:
+        est = EKFEstimator(EstimatorConfig(), PARAMS, 0.1, 10.0, NOISY)
+        out[k] = [est.step(m).x.copy() for _ in range(300)]
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for k in range(4):
+        np.testing.assert_array_equal(np.array(out[k]), np.array(ref))
 
 
 def test_noise_model_follows_the_scenario():
