@@ -164,14 +164,21 @@ def print_ranking(doc: dict, out: Path, limit: int = 10) -> None:
 
         tm = r.get("target_median_m") or [None] * n_t
         tw = r.get("target_within_tolerance") or [0.0] * n_t
-        per = " ".join(f"{(m if m is not None else float('nan')):.3f}/{w:.0%}" for m, w in zip(tm, tw, strict=True))
+        per = " ".join(
+            f"{(m if m is not None else float('nan')):.3f}/{w:.0%}"
+            for m, w in zip(tm, tw, strict=True)
+        )
         print(f"{r['rank']:>2} {r['option']['key']:<22} {r['stage']:<9} {r.get('runs', 0):>4} "
               f"{f(r.get('median_m'))} {f(r.get('p90_m'))} {f(r.get('worst_m'))} {f(r.get('floor_m'), 7)}  "
               f"{per:<32} {r.get('fallbacks', 0):>3} {r.get('safety_sequences', 0):>6}")  # fmt: skip
     rec = doc.get("recommended")
     if rec:
-        print(f"\nrecommended: {rec['option']['key']} (median {rec['median_m']:.4f} m) → {out / rec['scenario_file']}")
-    print(f"plan: {out / 'plan.json'}, {out / 'plan.csv'}, {out / 'distributions.png'}, {out / 'paths.png'}")
+        print(
+            f"\nrecommended: {rec['option']['key']} (median {rec['median_m']:.4f} m) → {out / rec['scenario_file']}"
+        )
+    print(
+        f"plan: {out / 'plan.json'}, {out / 'plan.csv'}, {out / 'distributions.png'}, {out / 'paths.png'}"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -206,7 +213,9 @@ def main(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
-        print(f"drilltwin: interrupted; the partial plan is in {out / 'plan.json'}", file=sys.stderr)
+        print(
+            f"drilltwin: interrupted; the partial plan is in {out / 'plan.json'}", file=sys.stderr
+        )
         return EXIT_INTERRUPTED
     finally:
         executor.close()

@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import socket
 from collections.abc import Iterable, Iterator
 from typing import Protocol
 
 from server.planner.runs import ignore_sigint, run_task
 
-RAY_INSTALL_HINT = 'Ray is not installed; install the cluster extra: pip install "drilltwin[cluster]"'
+RAY_INSTALL_HINT = (
+    'Ray is not installed; install the cluster extra: pip install "drilltwin[cluster]"'
+)
 
 
 class PlanError(Exception):
@@ -84,11 +87,14 @@ class RayExecutor:
         self._ray = ray
         self._own = not ray.is_initialized()
         if self._own:
+            _probe(address)
             try:
                 ray.init(address=address, log_to_driver=False, logging_level="ERROR")
             except Exception as exc:  # Ray raises ConnectionError, ValueError, RuntimeError, …
                 msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-                raise PlanError(f"--ray: cannot connect to the cluster at {address!r} ({msg})") from None
+                raise PlanError(
+                    f"--ray: cannot connect to the cluster at {address!r} ({msg})"
+                ) from None
         self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         self._remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
         self._pending: list = []
@@ -111,6 +117,21 @@ class RayExecutor:
         if self._own and self._ray.is_initialized():
             self._ray.shutdown()
         self._own = False
+
+
+def _probe(address: str, timeout_s: float = 5.0) -> None:
+    """For a host:port address, check that something listens there (Ray itself retries an
+    address that does not answer for minutes)."""
+    host, sep, port = address.rpartition(":")
+    if not sep or "://" in address or not port.isdigit():
+        return  # "auto", "local", "ray://…": Ray resolves these itself
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        raise PlanError(
+            f"--ray: cannot connect to the cluster at {address!r} ({exc.strerror or exc})"
+        ) from None
 
 
 def make_executor(workers: int | None = None, ray_address: str | None = None) -> Executor:

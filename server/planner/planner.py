@@ -14,12 +14,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from sim_core.planning.options import Option, option_scenario, rank_options
 from server.planner import output
 from server.planner.cache import RunCache
 from server.planner.executors import Executor
 from server.planner.request import PlanSettings
 from server.planner.runs import floor_task_for, run_task_for
+from sim_core.planning.options import Option, option_scenario, rank_options
 
 Progress = Callable[[int, int, str], None]  # (done, total, what just finished)
 WRITE_EVERY_S = 1.0
@@ -41,7 +41,9 @@ class Planner:
         self.out = Path(out_dir)
         self.cache = cache if cache is not None else RunCache(self.out / "cache")
         self.progress = progress
-        self.scenarios = {o: option_scenario(settings.base, o, settings.noise) for o in settings.options}
+        self.scenarios = {
+            o: option_scenario(settings.base, o, settings.noise) for o in settings.options
+        }
         self.records: dict[str, dict] = {}  # task key → record
         self.run_keys: dict[tuple[Option, int], str] = {}
         self.floors: dict[float, dict] = {}
@@ -74,8 +76,10 @@ class Planner:
         self.cached += int(cached)
         self.computed += int(not cached)
         if self.progress is not None:
-            what = f"floor {rec['bent_angle_deg']:g}°" if rec["kind"] == "floor" else (
-                f"{rec['option']} seed {rec['seed']}"
+            what = (
+                f"floor {rec['bent_angle_deg']:g}°"
+                if rec["kind"] == "floor"
+                else (f"{rec['option']} seed {rec['seed']}")
             )
             self.progress(self.done, self.total, what + (" (cached)" if cached else ""))
         now = time.perf_counter()
@@ -104,7 +108,9 @@ class Planner:
 
     def screen_ranking(self) -> list[tuple[Option, dict]]:
         recs = self._records_by_option(list(self.s.options))
-        return rank_options(recs, self.s.n_targets, list(self.s.tolerances_m), list(self.s.screen_seeds))
+        return rank_options(
+            recs, self.s.n_targets, list(self.s.tolerances_m), list(self.s.screen_seeds)
+        )
 
     def ranking(self) -> list[dict]:
         """Rows best first: the confirmed options (on all the seeds), then the rest (screen)."""
@@ -112,7 +118,9 @@ class Planner:
         conf = self.confirmed or []
         if conf:
             recs = self._records_by_option(conf)
-            ranked = rank_options(recs, self.s.n_targets, list(self.s.tolerances_m), list(self.s.seeds))
+            ranked = rank_options(
+                recs, self.s.n_targets, list(self.s.tolerances_m), list(self.s.seeds)
+            )
             rows += [self._row(o, st, "confirmed") for o, st in ranked]
         rows += [self._row(o, st, "screen") for o, st in self.screen_ranking() if o not in conf]
         for i, r in enumerate(rows):
@@ -137,7 +145,11 @@ class Planner:
         rows = self.ranking()
         rec = None
         if self.status == "done" and rows and rows[0]["stage"] == "confirmed":
-            rec = {"option": rows[0]["option"], "median_m": rows[0]["median_m"], "scenario_file": output.RECOMMENDED}
+            rec = {
+                "option": rows[0]["option"],
+                "median_m": rows[0]["median_m"],
+                "scenario_file": output.RECOMMENDED,
+            }
         return output.plan_document(self, rows, rec)
 
     def write(self) -> dict:

@@ -9,6 +9,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from server.planner.executors import PlanError
 from sim_core.config import Scenario, ScenarioError, format_validation_error, scenario_from_dict
 from sim_core.planning.options import (
     CONTROLLERS,
@@ -18,7 +19,6 @@ from sim_core.planning.options import (
     Option,
     option_grid,
 )
-from server.planner.executors import PlanError
 
 DEFAULT_BENT_ANGLES = [3.0, 4.0, 5.1, 6.0, 8.0]
 MAX_RUNS = 20_000  # a request larger than this is a typo, not a plan
@@ -133,7 +133,9 @@ def settings_from_request(req: PlanRequest) -> PlanSettings:
         tolerances_m=tuple(float(t) for t in tol),
     )
     if s.max_runs > MAX_RUNS:
-        raise PlanError(f"seeds: {s.max_runs} runs is more than {MAX_RUNS}; use fewer options or seeds")
+        raise PlanError(
+            f"seeds: {s.max_runs} runs is more than {MAX_RUNS}; use fewer options or seeds"
+        )
     return s
 
 

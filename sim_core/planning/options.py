@@ -66,7 +66,9 @@ class Option:
         }
 
 
-def option_grid(bent_angles_deg: list[float], paths: list[str], controllers: list[str]) -> list[Option]:
+def option_grid(
+    bent_angles_deg: list[float], paths: list[str], controllers: list[str]
+) -> list[Option]:
     """Every combination, in a fixed order (bent angle, path, controller)."""
     return [
         Option(float(a), p, c)
@@ -95,9 +97,7 @@ def option_scenario(base: Scenario, option: Option, noise: str | None = None) ->
     bha = base.bha.model_copy(
         update={"bent_angle_deg": option.bent_angle_deg, "bent_angles_available_deg": available}
     )
-    path = base.path.model_copy(
-        update={"method": option.path, "set_bent_angle_from_circle": False}
-    )
+    path = base.path.model_copy(update={"method": option.path, "set_bent_angle_from_circle": False})
     controller = base.controller.model_copy(update={"kind": option.controller})
     update: dict = {"bha": bha, "path": path, "controller": controller}
     if noise is not None:
@@ -126,6 +126,9 @@ def _score(rec: dict) -> float:
     return float(s) if rec.get("finished") and s is not None else math.inf
 
 
+_INF_STANDIN = 1e9  # m: stands for a run that did not finish inside percentile interpolation
+
+
 def _finite_or_none(v: float) -> float | None:
     return None if not math.isfinite(v) else float(v)
 
@@ -150,12 +153,14 @@ def option_stats(records: list[dict], n_targets: int, tolerances_m: list[float])
         dtype=float,
     )
     tol = np.asarray(tolerances_m, dtype=float)
+    big = np.where(np.isfinite(scores), scores, _INF_STANDIN)  # percentiles without inf − inf
+    p90 = float(np.percentile(big, 90))
     times = [r["sim_time_s"] for r in records if r.get("finished")]
     return {
         "runs": len(records),
         "seeds": sorted(int(r["seed"]) for r in records),
         "median_m": _finite_or_none(float(np.median(scores))),
-        "p90_m": _finite_or_none(float(np.percentile(scores, 90))),
+        "p90_m": None if p90 >= _INF_STANDIN / 10 else p90,
         "worst_m": _finite_or_none(float(np.max(scores))),
         "target_median_m": [_finite_or_none(float(v)) for v in np.median(errs, axis=0)],
         "target_within_tolerance": [float(v) for v in np.mean(errs <= tol, axis=0)],
