@@ -39,11 +39,6 @@ class BHAConfig(_Strict):
     p_nom_n: float = Field(30.0, ge=0.0, description="nominal WOB above which WOB adds build")
     wob_build_span_n: float = Field(20.0, gt=0.0, description="WOB span over which build saturates")
 
-    @property
-    def dls_rad_m(self) -> float:
-        """Build rate of the bent motor when sliding, rad/m."""
-        return 2.0 * math.radians(self.bent_angle_deg) / (self.l1_m + self.l2_m)
-
 
 class RigConfig(_Strict):
     """Hoisting system, load cell and top drive (thesis §4.2–4.3, §6.2.3)."""
@@ -204,7 +199,13 @@ class MPCConfig(_Strict):
         "sqp", description="NMPC: Gauss–Newton SQP with a line search (max_iter) or ipopt"
     )
     max_iter: int = Field(3, ge=1, le=200, description="NMPC SQP iterations per step (1: RTI)")
-    time_budget_s: float = Field(0.1, gt=0.0, description="later solves fall back to the PID")
+    time_budget_s: float | None = Field(
+        None,
+        gt=0.0,
+        description="wall-clock budget of one solve, s; a later solve falls back to the PID. "
+        "None: no wall-clock check, so a run depends only on its scenario and seed (with a "
+        "budget it depends on the machine's load: set one when steering a real rig)",
+    )
     wob_control: Literal["mpc", "pid"] = Field("mpc", description="who commands the HM")
 
 
