@@ -1,4 +1,4 @@
-"""`drilltwin` command line: run | serve.
+"""`drilltwin` command line: run | serve | plan.
 
 Each subcommand imports what it needs when it runs (the simulation core for `run`, the web stack
 for `serve`), so `drilltwin --help` starts at once. User mistakes (missing file, schema errors, targets outside the competition envelope) print one
@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+from server.planner.cli import add_parser as add_plan_parser
 
 EXIT_USAGE = 2
 
@@ -90,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--loop", action="store_true", help="start the next run (next seed) when one finishes"
     )
     s.set_defaults(func=cmd_serve)
+
+    add_plan_parser(sub)  # `drilltwin plan` (server/planner/cli.py)
     return p
 
 

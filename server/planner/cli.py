@@ -16,11 +16,12 @@ import json
 import re
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from server.planner.cache import RunCache
-from server.planner.executors import PlanError, make_executor
-from server.planner.planner import Planner
-from server.planner.request import DEFAULT_BENT_ANGLES, PlanSettings, parse_request
+from server.planner.errors import PlanError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from server.planner.request import PlanSettings
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -51,7 +52,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--targets", help="JSON list [[x, y, z], …] in {I} (north, east, down), m")
     what.add_argument("--scenario", help="a scenario YAML whose targets and settings are the base")
-    p.add_argument("--bent-angles", default=",".join(f"{a:g}" for a in DEFAULT_BENT_ANGLES))
+    p.add_argument("--bent-angles", default="3,4,5.1,6,8", help="the bent subs to try, °")
     p.add_argument("--paths", default="spline,circle,nmpc", help="of spline, circle, nmpc")
     p.add_argument("--controllers", default="pid,mpc,nmpc", help="of pid, mpc, nmpc")
     p.add_argument("--seeds", default="20", help="noise seeds per confirmed option")
@@ -130,6 +131,8 @@ def request_data(args: argparse.Namespace) -> dict:
 
 
 def _settings(args: argparse.Namespace) -> PlanSettings:
+    from server.planner.request import parse_request
+
     data = request_data(args)
     try:
         return parse_request(data)
@@ -183,6 +186,11 @@ def print_ranking(doc: dict, out: Path, limit: int = 10) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run `drilltwin plan` with parsed arguments; returns the exit code."""
+    # the core and the executors only when planning (`drilltwin --help` stays light)
+    from server.planner.cache import RunCache
+    from server.planner.executors import make_executor
+    from server.planner.planner import Planner
+
     try:
         settings = _settings(args)
         workers = None if args.workers is None else _int("--workers", args.workers)
@@ -223,14 +231,3 @@ def main(args: argparse.Namespace) -> int:
         bar.close()
     print_ranking(doc, out)
     return 0
-
-
-def _standalone(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="drilltwin")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
-if __name__ == "__main__":
-    sys.exit(_standalone())

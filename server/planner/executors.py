@@ -14,15 +14,12 @@ import socket
 from collections.abc import Iterable, Iterator
 from typing import Protocol
 
+from server.planner.errors import PlanError
 from server.planner.runs import ignore_sigint, run_task
 
 RAY_INSTALL_HINT = (
     'Ray is not installed; install the cluster extra: pip install "drilltwin[cluster]"'
 )
-
-
-class PlanError(Exception):
-    """A plan that cannot start: the message names the option at fault (e.g. "--ray: …")."""
 
 
 class Executor(Protocol):

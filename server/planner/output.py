@@ -9,20 +9,13 @@ import json
 import os
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import yaml
 
+from server.planner.files import DISTRIBUTIONS_PNG, PATHS_PNG, PLAN_CSV, RECOMMENDED
+from server.planner.state import PlanState
 from sim_core.planning.options import Option, option_scenario
 
-if TYPE_CHECKING:  # pragma: no cover
-    from server.planner.planner import Planner
-
-PLAN_JSON = "plan.json"
-PLAN_CSV = "plan.csv"
-RECOMMENDED = "recommended.yaml"
-DISTRIBUTIONS_PNG = "distributions.png"
-PATHS_PNG = "paths.png"
 PLAN_SCHEMA = 1
 
 
@@ -41,9 +34,19 @@ def _run_row(rec: dict) -> dict:
     return {k: rec.get(k) for k in keep}
 
 
-def plan_document(p: Planner, rows: list[dict], recommended: dict | None) -> dict:
+def recommendation(rows: list[dict], status: str) -> dict | None:
+    """The best confirmed option of a finished plan (None while running or when interrupted)."""
+    if status != "done" or not rows or rows[0]["stage"] != "confirmed":
+        return None
+    top = rows[0]
+    return {"option": top["option"], "median_m": top["median_m"], "scenario_file": RECOMMENDED}
+
+
+def plan_document(p: PlanState) -> dict:
     """The plan as one JSON-ready dict (see README "Planning")."""
-    s = p.s
+    s = p.settings
+    rows = p.ranking()
+    recommended = recommendation(rows, p.status)
     runs = sorted(
         (_run_row(p.records[k]) for k in p.run_keys.values() if k in p.records),
         key=lambda r: (r["option"], r["seed"]),
@@ -61,8 +64,8 @@ def plan_document(p: Planner, rows: list[dict], recommended: dict | None) -> dic
             "cached": p.cached,
             "computed": p.computed,
             "elapsed_s": round(time.perf_counter() - p.t0, 3),
-            "executor": p.ex.name,
-            "workers": p.ex.workers,
+            "executor": p.executor_name,
+            "workers": p.workers,
         },
         "request": s.request.model_dump(mode="json"),
         "targets": s.base.targets,
@@ -111,17 +114,17 @@ def write_csv(path: Path, rows: list[dict], n_targets: int) -> None:
             )
 
 
-def write_tables(p: Planner) -> None:
+def write_tables(p: PlanState) -> None:
     """plan.csv and the plots from the plan so far."""
     rows = p.ranking()
-    write_csv(p.out / PLAN_CSV, rows, p.s.n_targets)
+    write_csv(p.out / PLAN_CSV, rows, p.settings.n_targets)
     if any(r.get("runs") for r in rows):
         from server.planner import plots  # matplotlib only when there is something to draw
 
         plots.write_plots(p, rows)
 
 
-def write_recommended(p: Planner, doc: dict) -> Path | None:
+def write_recommended(p: PlanState, doc: dict) -> Path | None:
     """The recommended option's scenario as YAML (None when the plan recommends nothing)."""
     rec = doc.get("recommended")
     if not rec:
@@ -129,7 +132,7 @@ def write_recommended(p: Planner, doc: dict) -> Path | None:
     o = rec["option"]
     option = Option(o["bent_angle_deg"], o["path"], o["controller"])
     row = doc["ranking"][0]
-    sc = option_scenario(p.s.base, option, p.s.noise)
+    sc = option_scenario(p.settings.base, option, p.settings.noise)
     desc = (
         f"Recommended by drilltwin plan: {option.key}, median summed miss "
         f"{row['median_m']:.4f} m over {row['runs']} seeds (p90 {row['p90_m']:.4f} m)."
@@ -137,9 +140,10 @@ def write_recommended(p: Planner, doc: dict) -> Path | None:
     sc = sc.model_copy(update={"name": f"plan-{option.key}", "description": desc})
     data = sc.model_dump(mode="json", exclude_defaults=True)
     data.setdefault("targets", sc.targets)
+    floor = "" if row["floor_m"] is None else f"{row['floor_m']:.4f} m"
     head = (
         f"# {desc}\n# Floor of the {option.bent_angle_deg:g}° BHA (summed horizontal miss): "
-        f"{row['floor_m']:.4f} m. Load it: drilltwin run {RECOMMENDED} | "
+        f"{floor}. Load it: drilltwin run {RECOMMENDED} | "
         f"drilltwin serve --scenario {RECOMMENDED}\n"
     )
     path = p.out / RECOMMENDED

@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -18,30 +17,28 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from server.planner.output import DISTRIBUTIONS_PNG, PATHS_PNG  # noqa: E402
-
-if TYPE_CHECKING:  # pragma: no cover
-    from server.planner.planner import Planner
+from server.planner.files import DISTRIBUTIONS_PNG, PATHS_PNG  # noqa: E402
+from server.planner.state import PlanState  # noqa: E402
+from sim_core.planning.options import Option  # noqa: E402
 
 BEST_PATHS = 3
 
 
-def _runs_of(p: Planner, key: str) -> list[dict]:
-    recs = [p.records[k] for (o, _s), k in p.run_keys.items() if o.key == key and k in p.records]
-    return sorted(recs, key=lambda r: r["seed"])
+def _option(row: dict) -> Option:
+    o = row["option"]
+    return Option(o["bent_angle_deg"], o["path"], o["controller"])
 
 
-def plot_distributions(p: Planner, rows: list[dict]) -> None:
+def plot_distributions(p: PlanState, rows: list[dict]) -> None:
     rows = [r for r in rows if r.get("runs")]
     fig, ax = plt.subplots(figsize=(max(6.0, 0.45 * len(rows) + 2), 4.8))
     data, labels = [], []
     for i, r in enumerate(rows):
         key = r["option"]["key"]
-        seeds = set(p.s.seeds if r["stage"] == "confirmed" else p.s.screen_seeds)
+        seeds = p.settings.seeds if r["stage"] == "confirmed" else p.settings.screen_seeds
         sc = [
             rec["score_m"] if rec["finished"] and rec["score_m"] is not None else np.nan
-            for rec in _runs_of(p, key)
-            if rec["seed"] in seeds
+            for rec in p.runs_of(_option(r), seeds)
         ]
         data.append([v for v in sc if np.isfinite(v)] or [np.nan])
         labels.append(f"{key}{' *' if r['stage'] == 'confirmed' else ''}")
@@ -66,8 +63,8 @@ def _median_run(recs: list[dict]) -> dict | None:
     return ok[(len(ok) - 1) // 2]
 
 
-def plot_paths(p: Planner, rows: list[dict]) -> None:
-    targets = np.asarray(p.s.base.targets, dtype=float)
+def plot_paths(p: PlanState, rows: list[dict]) -> None:
+    targets = np.asarray(p.settings.base.targets, dtype=float)
     last = targets[-1]
     az = math.atan2(last[1], last[0])
 
@@ -78,7 +75,7 @@ def plot_paths(p: Planner, rows: list[dict]) -> None:
     drawn_floors: set[float] = set()
     for i, r in enumerate([r for r in rows if r.get("runs")][:BEST_PATHS]):
         key = r["option"]["key"]
-        run = _median_run(_runs_of(p, key))
+        run = _median_run(p.runs_of(_option(r)))
         if run is None:
             continue
         c = f"C{i}"
@@ -114,7 +111,7 @@ def plot_paths(p: Planner, rows: list[dict]) -> None:
     plt.close(fig)
 
 
-def write_plots(p: Planner, rows: list[dict]) -> None:
+def write_plots(p: PlanState, rows: list[dict]) -> None:
     """Both pictures into the plan's directory."""
     plot_distributions(p, rows)
     plot_paths(p, rows)

@@ -9,7 +9,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from server.planner.executors import PlanError
+from server.planner.errors import PlanError
 from sim_core.config import Scenario, ScenarioError, format_validation_error, scenario_from_dict
 from sim_core.planning.options import (
     CONTROLLERS,

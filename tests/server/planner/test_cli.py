@@ -60,7 +60,7 @@ def test_an_unreachable_cluster_is_a_usage_error(capsys, tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_leaves_a_valid_partial_plan(tmp_path):
     out = tmp_path / "plan"
-    cmd = [sys.executable, "-m", "server.planner.cli", "plan", "--scenario",
+    cmd = [sys.executable, "-m", "server.cli", "plan", "--scenario",
            str(SCENARIOS / "s3-competition-noisy.yaml"), "--bent-angles", "5.1,6",
            "--paths", "spline", "--controllers", "pid", "--seeds", "6", "--screen-seeds", "3",
            "--workers", "1", "--quiet", "--out", str(out)]  # fmt: skip

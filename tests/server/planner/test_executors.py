@@ -3,12 +3,15 @@ the local pool gives identical results; without Ray, `--ray` says how to install
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
 import sys
 
 import pytest
 
 from server.planner.executors import RAY_INSTALL_HINT, PlanError, make_executor
-from tests.server.planner.conftest import HARD_REQUEST, RAY_ENV, run_plan
+from tests.server.planner.conftest import HARD_REQUEST, RAY_ENV, ROOT
 
 RESULT_FIELDS = (
     "score_m",
@@ -21,25 +24,30 @@ RESULT_FIELDS = (
 
 
 @pytest.mark.slow
-def test_ray_and_the_local_pool_give_identical_results(hard_plan, ray_head, tmp_path, monkeypatch):
-    for k, v in RAY_ENV.items():
-        monkeypatch.setenv(k, v)
-    doc_pool, p_pool, _ = hard_plan
-    ex = make_executor(ray_address=ray_head)
-    assert ex.name == "ray" and ex.workers == 2
-    doc_ray, p_ray = run_plan(HARD_REQUEST, tmp_path, executor=ex)
-    assert p_ray.computed == p_ray.total  # nothing came from a cache
-    assert doc_ray["progress"]["executor"] == "ray"
-    strip = [{k: r[k] for k in ("option", "seed") + RESULT_FIELDS} for r in doc_ray["runs"]]
-    assert strip == [
-        {k: r[k] for k in ("option", "seed") + RESULT_FIELDS} for r in doc_pool["runs"]
-    ]
-    assert doc_ray["ranking"] == doc_pool["ranking"]
+def test_ray_and_the_local_pool_give_identical_results(hard_plan, ray_head, tmp_path):
+    doc_pool, _p_pool, _ = hard_plan
+    r = HARD_REQUEST
+    cmd = [sys.executable, "-m", "server.cli", "plan", "--targets", json.dumps(r["targets"]),
+           "--bent-angles", ",".join(map(str, r["bent_angles"])), "--paths", ",".join(r["paths"]),
+           "--controllers", ",".join(r["controllers"]), "--seeds", str(r["seeds"]),
+           "--screen-seeds", str(r["screen_seeds"]), "--top-k", str(r["top_k"]),
+           "--ray", ray_head, "--quiet", "--out", str(tmp_path)]  # fmt: skip
+    env = os.environ | RAY_ENV | {"PYTHONPATH": str(ROOT)}
+    got = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    assert got.returncode == 0, got.stderr
+    doc_ray = json.loads((tmp_path / "plan.json").read_text())
+    assert doc_ray["progress"]["executor"] == "ray" and doc_ray["progress"]["workers"] == 2
+    assert doc_ray["progress"]["computed"] == doc_ray["progress"]["total"]  # no cache used
+
+    def runs(doc):
+        return [{k: r[k] for k in ("option", "seed") + RESULT_FIELDS} for r in doc["runs"]]
 
     def floors(doc):
         return [{k: v for k, v in f.items() if k != "solve_time_s"} for f in doc["floors"]]
 
+    assert runs(doc_ray) == runs(doc_pool)
     assert floors(doc_ray) == floors(doc_pool)
+    assert doc_ray["ranking"] == doc_pool["ranking"]
     assert doc_ray["recommended"] == doc_pool["recommended"]
 
 

@@ -117,8 +117,9 @@ def test_a_target_set_out_of_reach_of_5_1_gets_a_larger_bent_angle(hard_plan):
     # the table and the pictures are there
     lines = (out / PLAN_CSV).read_text().splitlines()
     assert lines[0].startswith("rank,option,") and lines[1].startswith("1,8deg-spline-pid,")
-    for f in ("distributions.png", "paths.png", RECOMMENDED):
-        assert (out / f).stat().st_size > 1000, f
+    for f in ("distributions.png", "paths.png"):
+        assert (out / f).stat().st_size > 10_000, f
+    assert load_scenario(out / RECOMMENDED).bha.bent_angle_deg == 8.0
     assert json.loads((out / "plan.json").read_text()) == doc
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from sim_core.config import load_scenario
+from sim_core.model import ModelParams
 from sim_core.planning.floor import floor_solve
 
 SCEN = Path(__file__).resolve().parents[3] / "scenarios"
@@ -42,7 +43,7 @@ def test_floor_path_leaves_the_pilot_vertically_and_respects_the_curvature():
     # turning angle between segments per metre ≤ the BHA's DLS (2α/(L1+L2)), 5 % for sampling
     ang = np.arccos(np.clip(np.einsum("ij,ij->i", t[:-1], t[1:]), -1.0, 1.0))
     ds = 0.5 * (np.linalg.norm(d[:-1], axis=1) + np.linalg.norm(d[1:], axis=1))
-    assert float(np.max(ang / ds)) <= 1.05 * sc.bha.dls_rad_m
+    assert float(np.max(ang / ds)) <= 1.05 * ModelParams.from_scenario(sc).dls_rad_m
 
 
 def test_a_larger_bent_angle_never_has_a_higher_floor():
