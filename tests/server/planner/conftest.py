@@ -21,12 +21,14 @@ from server.planner.request import parse_request
 ROOT = Path(__file__).resolve().parents[3]
 SCENARIOS = ROOT / "scenarios"
 
-#: A target set the 5.1° BHA cannot reach (floor ≈ 5 cm) but an 8° one can (floor < 2 mm):
-#: S3 with the second and third targets pushed 1–2 cm further out (inside the envelope).
-HARD_TARGETS = [[0.0, 0.0, 0.2], [0.08, 0.0, 0.5], [0.22, 0.05, 0.8]]
+#: A target set the 5.1° BHA cannot reach but a 6° one can: S3 with its second target 1 cm
+#: further north (floor 0.033 m at 5.1°, the second target 2.2 cm off; 0.011 m at 6°, every
+#: target within the bit's radius). A larger bend (8°) would reach it too, but rotating with the
+#: drill pipe bent that tightly trips the twist-off limit (sim_core/mechanics.py).
+HARD_TARGETS = [[0.0, 0.0, 0.2], [0.08, 0.0, 0.5], [0.2, 0.05, 0.8]]
 HARD_REQUEST = {
     "targets": HARD_TARGETS,
-    "bent_angles": [5.1, 8.0],
+    "bent_angles": [5.1, 6.0],
     "paths": ["spline"],
     "controllers": ["pid"],
     "seeds": 3,

@@ -2,8 +2,8 @@
 
 - On S3 with full noise the recommended option's confirmed median is no worse than the best of
   the six thesis-table scenarios (scenarios/s3-noisy-*.yaml) on the same seeds.
-- On a target set the 5.1° BHA cannot reach but 8° can (checked with the floor solve), the plan
-  recommends 8° and its median beats 5.1°'s.
+- On a target set the 5.1° BHA cannot reach but 6° can (checked with the floor solve), the plan
+  recommends 6° and its median beats 5.1°'s.
 - The cache makes a re-run skip every finished run and gives the same plan; the same request
   gives the same ranking.
 """
@@ -104,22 +104,28 @@ def test_s3_recommendation_is_no_worse_than_the_best_thesis_combination(tmp_path
 
 def test_a_target_set_out_of_reach_of_5_1_gets_a_larger_bent_angle(hard_plan):
     doc, _planner, out = hard_plan
-    floors = {f["bent_angle_deg"]: f["floor_m"] for f in doc["floors"]}
-    assert floors[5.1] > 0.04  # out of reach of the thesis BHA …
-    assert floors[8.0] < 0.005  # … but not of an 8° one
+    floors = {f["bent_angle_deg"]: f for f in doc["floors"]}
+    tol = doc["tolerances_m"]
+    # out of reach of the thesis BHA: its best path misses the second target by more than the
+    # bit's radius; the 6° BHA can pass within it of every target
+    assert floors[5.1]["floor_misses_m"][1] > tol[1]
+    assert all(m < t for m, t in zip(floors[6.0]["floor_misses_m"], tol, strict=True))
+    assert floors[6.0]["floor_m"] < 0.5 * floors[5.1]["floor_m"]
     rows = {r["option"]["bent_angle_deg"]: r for r in doc["ranking"]}
     assert all(r["stage"] == "confirmed" and r["seeds"] == [1, 2, 3] for r in rows.values())
-    assert doc["recommended"]["option"]["bent_angle_deg"] == 8.0
-    assert rows[8.0]["median_m"] < rows[5.1]["median_m"]
+    assert doc["recommended"]["option"]["bent_angle_deg"] == 6.0
+    assert rows[6.0]["median_m"] < rows[5.1]["median_m"]
     # each row shows its BHA's floor beside the simulated scores
-    assert rows[8.0]["floor_m"] == floors[8.0]
-    assert rows[5.1]["above_floor_m"] == pytest.approx(rows[5.1]["median_m"] - floors[5.1])
+    assert rows[6.0]["floor_m"] == floors[6.0]["floor_m"]
+    assert rows[5.1]["above_floor_m"] == pytest.approx(
+        rows[5.1]["median_m"] - floors[5.1]["floor_m"]
+    )
     # the table and the pictures are there
     lines = (out / PLAN_CSV).read_text().splitlines()
-    assert lines[0].startswith("rank,option,") and lines[1].startswith("1,8deg-spline-pid,")
+    assert lines[0].startswith("rank,option,") and lines[1].startswith("1,6deg-spline-pid,")
     for f in ("distributions.png", "paths.png"):
         assert (out / f).stat().st_size > 10_000, f
-    assert load_scenario(out / RECOMMENDED).bha.bent_angle_deg == 8.0
+    assert load_scenario(out / RECOMMENDED).bha.bent_angle_deg == 6.0
     assert json.loads((out / "plan.json").read_text()) == doc
 
 
