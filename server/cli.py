@@ -1,4 +1,4 @@
-"""`drilltwin` command line: run | serve | plan.
+"""`drilltwin` command line: run | serve | plan | …
 
 Each subcommand imports what it needs when it runs (the simulation core for `run`, the web stack
 for `serve`), so `drilltwin --help` starts at once. User mistakes (missing file, schema errors, targets outside the competition envelope) print one
@@ -10,8 +10,6 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-
-from server.planner.cli import add_parser as add_plan_parser
 
 EXIT_USAGE = 2
 
@@ -93,7 +91,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.set_defaults(func=cmd_serve)
 
-    add_plan_parser(sub)  # `drilltwin plan` (server/planner/cli.py)
+    from server.riglink.cli import add_parser as add_emulate_rig
+
+    add_emulate_rig(sub)
+    from server.recording.cli import add_parsers as add_recording
+
+    add_recording(sub)
+    from server.planner.cli import add_parser as add_plan
+
+    add_plan(sub)
     return p
 
 

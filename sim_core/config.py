@@ -206,6 +206,14 @@ class MPCConfig(_Strict):
         "sqp", description="NMPC: Gauss–Newton SQP with a line search (max_iter) or ipopt"
     )
     max_iter: int = Field(3, ge=1, le=200, description="NMPC SQP iterations per step (1: RTI)")
+    nmpc_qp: Literal["condensed", "sparse"] = Field(
+        "condensed",
+        description="NMPC SQP: the QP with the state steps eliminated (dense, small) or the "
+        "sparse multiple-shooting QP (qrqp)",
+    )
+    nmpc_qp_solver: Literal["daqp", "qpoases", "qrqp"] = Field(
+        "daqp", description="NMPC: solver of the condensed QP (dense active set)"
+    )
     time_budget_s: float | None = Field(
         None,
         gt=0.0,
