@@ -126,6 +126,11 @@ def test_layout_at_three_sizes_with_the_safety_alarm(browser_ctx, live):
         page.wait_for_function("document.querySelector('#run-state').textContent === 'paused'")
         page.wait_for_selector("#alarms [data-code=safety]")
         page.evaluate("showToast('paused for the layout check: ' + 'x'.repeat(60), false)")
+        # off bottom the TVD tile says it shows the hole bottom (the Frame has no bit TVD then)
+        frame = _state(live)["frame"]
+        label = "Bit depth TVD" if frame["on_bottom"] else "Hole depth TVD"
+        assert page.text_content("#tvd-label") == label
+        assert page.text_content("#tvd") == f"{frame['est_pos_i'][2]:.3f}"
         for w, h in SIZES:
             page.set_viewport_size({"width": w, "height": h})
             page.wait_for_timeout(300)
@@ -161,6 +166,9 @@ def test_refused_action_reason_on_the_page(browser_ctx, live):
         polling=200,
     )
     page.wait_for_function("document.querySelector('#btn-bent').disabled")
+    # drilling on bottom: the TVD tile is the bit's
+    page.wait_for_function("last.frame.on_bottom", polling=100)
+    assert page.text_content("#tvd-label") == "Bit depth TVD"
     reason = _state(live)["status"]["bent_angle_reason"]
     assert "after kick-off" in reason
     assert page.inner_text("#bent-reason") == f"bent sub locked: {reason}"
