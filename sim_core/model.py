@@ -88,6 +88,11 @@ class ParamStore:
         self.version += 1
 
 
+def as_store(params: ParamStore | ModelParams) -> ParamStore:
+    """The store itself, or a new store holding `params` (a part built on its own)."""
+    return params if isinstance(params, ParamStore) else ParamStore(params)
+
+
 def bent_angle_for_dls(dls_rad_m: float, l1_m: float, l2_m: float, k_s: float = 1.0) -> float:
     """Bent angle α (rad) that drills `dls_rad_m` (rad/m): α = ½·k_s·DLS·(L1 + L2) (eq. 6.30).
 

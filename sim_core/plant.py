@@ -24,7 +24,14 @@ import numpy as np
 
 from sim_core.config import Scenario
 from sim_core.kernels import euler_kernel, param_vector
-from sim_core.model import ModelParams, derivative, hoist_speed_m_s, load_cell_wob
+from sim_core.model import (
+    ModelParams,
+    ParamStore,
+    as_store,
+    derivative,
+    hoist_speed_m_s,
+    load_cell_wob,
+)
 
 
 @dataclass
@@ -69,11 +76,11 @@ class Plant:
         self,
         scenario: Scenario,
         rng: np.random.Generator,
-        params: ModelParams,
+        params: ParamStore | ModelParams,
         fast: bool = True,
     ):
         self.sc = scenario
-        self.params = params
+        self.store = as_store(params)
         self.rng = rng
         self.dt = scenario.dt_s
         self._euler = euler_kernel() if fast else None
@@ -98,9 +105,10 @@ class Plant:
         self.motor_on_time = 0.0
         self.on_bottom = False
 
-    def set_params(self, params: ModelParams) -> None:
-        """Swap the BHA (e.g. another bent sub) — only meaningful while out of the hole."""
-        self.params = params
+    @property
+    def params(self) -> ModelParams:
+        """The model parameters now (read from the twin's one store)."""
+        return self.store.params
 
     def jam(self) -> None:
         """Stall the downhole motor: ROP is 0 until the bit is picked up off bottom."""

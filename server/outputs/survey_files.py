@@ -11,12 +11,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from sim_core.deliverables import survey_csv_text
+from sim_core.record import RunResult
 from sim_core.survey import SurveyStation, parse_survey_csv, survey_csv_string
-from sim_core.twin import RunResult, Twin
 
 
-def write_survey(run: RunResult | Twin, path: str | Path) -> Path:
-    """Write the definitive survey of a run (or of a live twin so far) to `path`."""
+def write_survey(run: RunResult, path: str | Path) -> Path:
+    """Write the definitive survey of a run (finished or so far) to `path`."""
     path = Path(path)
     path.write_text(survey_csv_text(run))
     return path
