@@ -9,8 +9,8 @@ const TOAST_OK_MS = 5000; // a reply stays this long on the page, a refusal long
 const TOAST_REFUSED_MS = 12000;
 const PICK_KEEP_MS = 30000; // an unfitted bent-angle pick is kept this long after the last touch
 
-// Supervisor modes by what the rig is doing (the border colour of the mode box). The schema's
-// mode list replaces these at start when it carries one (see readModes).
+// Supervisor modes by what the rig is doing (the colour of the mode box, the Jam button): the
+// schema's mode groups replace these at start (see readModes).
 let DRILLING = ["VERTICAL_DRILLING", "DIRECTIONAL_DRILLING"];
 let END_MODES = ["FINISHED", "ABORTED"];
 
@@ -60,40 +60,28 @@ function schemaFields(schema, name) {
   const s = schema[name] || {};
   return s.properties || {};
 }
-function resolveRef(schema, part, prop) {
-  const ref = prop && (prop.$ref || (prop.allOf && prop.allOf[0] && prop.allOf[0].$ref));
-  if (!ref) return prop;
-  const name = ref.split("/").pop();
-  return (part.$defs || schema.$defs || {})[name] || prop;
-}
-// The supervisor's modes from the schema: explicit groups (schema.modes.drilling / .end) when it
-// has them, else the enum of live_state.mode (drilling modes are the *_DRILLING ones).
+// The supervisor's mode groups, served with the schema (defined once in the core).
 function readModes(schema) {
-  const groups = schema.modes;
-  if (groups && Array.isArray(groups.drilling)) {
-    DRILLING = groups.drilling;
-    if (Array.isArray(groups.end)) END_MODES = groups.end;
+  const groups = schema.modes || {};
+  if (!Array.isArray(groups.drilling) || !Array.isArray(groups.end)) {
+    schemaProblems.push("modes");
     return;
   }
-  const part = schema.live_state || {};
-  const mode = resolveRef(schema, part, (part.properties || {}).mode);
-  if (mode && Array.isArray(mode.enum)) {
-    DRILLING = mode.enum.filter((m) => m.endsWith("_DRILLING"));
-    END_MODES = END_MODES.filter((m) => mode.enum.includes(m));
-  }
+  DRILLING = groups.drilling;
+  END_MODES = groups.end;
 }
 async function loadSchema() {
   try {
     const r = await fetch("/api/schema");
     const schema = await r.json();
     schemaVersion = schema.version;
-    readModes(schema);
     const props = {
       live_state: schemaFields(schema, "live_state"),
       frame: schemaFields(schema, "frame"),
       guidance: schemaFields(schema, "guidance"),
     };
     schemaProblems = [];
+    readModes(schema);
     for (const [part, names] of Object.entries(NEEDS)) {
       for (const n of names) if (!(n in props[part])) schemaProblems.push(`${part}.${n}`);
     }
