@@ -18,7 +18,8 @@ import numpy as np
 from sim_core.config import Scenario
 from sim_core.planning.floor import floor_solve
 from sim_core.planning.options import RUN_SCHEMA, Option, option_scenario, run_key
-from sim_core.twin import RunResult, Twin
+from sim_core.record import RunResult
+from sim_core.twin import Twin
 
 PATH_POINTS = 120  # points kept of each path for the plots (every ~7 mm of an S3 well)
 
