@@ -1,4 +1,4 @@
-"""`drilltwin` command line: run | serve.
+"""`drilltwin` command line: run | serve | plan | …
 
 Each subcommand imports what it needs when it runs (the simulation core for `run`, the web stack
 for `serve`), so `drilltwin --help` starts at once. User mistakes (missing file, schema errors, targets outside the competition envelope) print one
@@ -97,6 +97,9 @@ def build_parser() -> argparse.ArgumentParser:
     from server.recording.cli import add_parsers as add_recording
 
     add_recording(sub)
+    from server.planner.cli import add_parser as add_plan
+
+    add_plan(sub)
     return p
 
 
