@@ -102,9 +102,9 @@ def test_tool_face_to_set_from_the_estimate_matches_the_truth(runs):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured 3.4 °/m: the plant's position process noise (w_pos = 1e-8 m²/s) moves the "
+    reason="measured 3.3 °/m: the plant's position process noise (w_pos = 1e-8 m²/s) moves the "
     "true bit by a random walk no sensor sees (≈1.6 mm per axis by mid-run); with w_pos = 0 "
-    "the same filter gives 0.75 °/m",
+    "the same filter gave 0.75 °/m (8 seeds)",
 )
 def test_dls_required_from_the_estimate_matches_the_truth(runs):
     med = statistics.median(v for g, _ in runs for v in g["dls_diff_deg_m"])
