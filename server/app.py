@@ -25,17 +25,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
-import yaml
 from fastapi import Body, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
 
 from server import resources
+from server.access import AccessPolicy, ActionGuard, make_policy
+from server.downloads import content_disposition
+from server.limits import BodyLimit
 from server.schema import (
     ActionReply,
     BentAngleBody,
     ControllerBody,
+    ErrorReply,
     FramesPage,
     LiveState,
     PathMethodBody,
@@ -47,7 +50,14 @@ from server.schema import (
     json_schemas,
 )
 from server.session import ActionResult, Session, invalid
-from sim_core.config import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from sim_core.config import (
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    scenario_from_dict,
+    scenario_from_yaml,
+    updated_scenario,
+)
 
 log = logging.getLogger("drilltwin.server")
 FEED_KEEPALIVE_S = 10.0
@@ -64,6 +74,7 @@ class Settings:
     loop: bool = False
     autostart: bool = True
     feed_hz: float = 20.0
+    access: AccessPolicy | None = None  # None: the policy for `host` (see server/access.py)
 
 
 def default_scenario() -> Scenario:
@@ -107,6 +118,7 @@ async def _validation_error(request: Request, exc: RequestValidationError) -> JS
 
 # ----------------------------------------------------------------------------- the app
 def create_app(settings: Settings) -> FastAPI:
+    access = settings.access if settings.access is not None else make_policy(settings.host)
     session = Session(
         settings.scenario,
         speed=settings.speed,
@@ -130,7 +142,7 @@ def create_app(settings: Settings) -> FastAPI:
             got = viser_server.get_port()
             if settings.viser_port not in (0, got):
                 log.warning("viser port %d busy: the 3-D view is on %d", settings.viser_port, got)
-            session.attach_scene(Scene(viser_server, session))
+            session.attach_scene(Scene(viser_server, session, access))
         app.state.viser = viser_server
         session.hub.bind(asyncio.get_running_loop())
         session.start()
@@ -157,6 +169,9 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.session = session
     app.state.settings = settings
+    app.state.access = access
+    app.add_middleware(ActionGuard, policy=access)
+    app.add_middleware(BodyLimit)  # outermost: a huge body is refused before anything reads it
     app.add_exception_handler(RequestValidationError, _validation_error)
 
     def viser_port() -> int | None:
@@ -266,7 +281,13 @@ def create_app(settings: Settings) -> FastAPI:
             return _reply(session, got)
         return _reply(session, await asyncio.wrap_future(got))
 
-    replies = {200: {"model": ActionReply}, 409: {"description": "not allowed now (reason)"}}
+    replies = {
+        200: {"model": ActionReply},
+        401: {"model": ErrorReply, "description": "no or wrong control token"},
+        403: {"model": ErrorReply, "description": "the request comes from another origin"},
+        409: {"model": ActionReply, "description": "not allowed now (the reason)"},
+        415: {"model": ErrorReply, "description": "the body is not application/json"},
+    }
 
     @app.post("/api/actions/start", tags=["actions"], responses=replies)
     async def start() -> JSONResponse:
@@ -287,7 +308,10 @@ def create_app(settings: Settings) -> FastAPI:
         body = body or ResetBody()
         sc = session.sc
         if body.seed is not None:
-            sc = sc.model_copy(update={"seed": body.seed})
+            try:
+                sc = updated_scenario(sc, {"seed": body.seed})
+            except ScenarioError as exc:
+                return _reply(session, invalid(str(exc).removeprefix("scenario: ")))
         got = await asyncio.to_thread(session.prepare, scenario=sc)
         if isinstance(got, ActionResult):
             return _reply(session, got)
@@ -359,13 +383,7 @@ def create_app(settings: Settings) -> FastAPI:
             elif body.scenario is not None:
                 sc = scenario_from_dict(body.scenario, source="scenario")
             else:
-                try:
-                    data = yaml.safe_load(body.yaml or "")
-                except yaml.YAMLError as exc:
-                    return _reply(session, invalid(f"yaml: not valid YAML: {exc}"))
-                if not isinstance(data, dict):
-                    return _reply(session, invalid("yaml: the top level must be a mapping"))
-                sc = scenario_from_dict(data, source="yaml")
+                sc = scenario_from_yaml(body.yaml or "", source="yaml")
         except ScenarioError as exc:
             return _reply(session, invalid(str(exc)))
         return await rebuild(f"scenario {sc.name}", scenario=sc)
@@ -407,7 +425,12 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
     report_lock = threading.Lock()  # matplotlib figures: one report at a time
 
     async def snapshot():
-        """The run so far as a RunResult, taken on the session thread (consistent)."""
+        """The run so far as a RunResult, taken on the session thread (consistent); an
+        ActionResult with 409 while the run has no frames yet (idle: nothing to deliver)."""
+        if not session.frames_since(-1.0, 1)[1]:
+            return ActionResult(
+                False, 409, "deliverables: the run has no frames yet (start it first)"
+            )
 
         def take(twin):
             d = importlib.import_module("sim_core.deliverables")
@@ -426,7 +449,10 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         tags=["deliverables"],
         summary="Definitive survey of the run so far (CSV: header, stations, projection to bit)",
         response_class=Response,
-        responses={200: {"content": {"text/csv": {}}}},
+        responses={
+            200: {"content": {"text/csv": {}}},
+            409: {"model": ActionReply, "description": "the run has no frames yet"},
+        },
     )
     async def survey_csv() -> Response:
         d = importlib.import_module("sim_core.deliverables")
@@ -437,7 +463,9 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         return Response(
             text,
             media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="{filename("survey.csv")}"'},
+            headers={
+                "Content-Disposition": content_disposition("attachment", filename("survey.csv"))
+            },
         )
 
     @app.get(
@@ -445,7 +473,10 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         tags=["deliverables"],
         summary="End-of-well report of the run so far (one self-contained HTML page)",
         response_class=Response,
-        responses={200: {"content": {"text/html": {}}}},
+        responses={
+            200: {"content": {"text/html": {}}},
+            409: {"model": ActionReply, "description": "the run has no frames yet"},
+        },
     )
     async def report_html() -> Response:
         d = importlib.import_module("sim_core.deliverables")
@@ -463,7 +494,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         return Response(
             html,
             media_type="text/html",
-            headers={"Content-Disposition": f'inline; filename="{filename("report.html")}"'},
+            headers={"Content-Disposition": content_disposition("inline", filename("report.html"))},
         )
 
 
@@ -478,6 +509,19 @@ def _port_free(host: str, port: int) -> bool:
         except OSError:
             return False
     return True
+
+
+def _access_note(access: AccessPolicy) -> str:
+    """The start-up lines that say who may control the rig (the generated token, if any)."""
+    if not access.token_required:
+        return "  control         open to this machine (listening on loopback, no token)"
+    if access.generated:
+        return (
+            f"  control token   {access.token}\n"
+            "                  (generated: actions need 'Authorization: Bearer <token>'; set your "
+            "own with --token or DRILLTWIN_TOKEN)"
+        )
+    return "  control token   required (given with --token or DRILLTWIN_TOKEN)"
 
 
 def serve(args) -> int:
@@ -496,6 +540,12 @@ def serve(args) -> int:
         if not 0 <= p <= 65535:
             return fail(f"--{name.replace('_', '-')}: {p} is not a port number")
     try:
+        access = make_policy(
+            args.host, getattr(args, "token", None), getattr(args, "allow_origin", None) or ()
+        )
+    except ValueError as exc:
+        return fail(str(exc))
+    try:
         sc = load_scenario(args.scenario) if args.scenario else default_scenario()
         app = create_app(
             Settings(
@@ -506,6 +556,7 @@ def serve(args) -> int:
                 speed=speed,
                 demo=bool(getattr(args, "demo", False)),
                 loop=bool(getattr(args, "loop", False)),
+                access=access,
             )
         )
     except ScenarioError as exc:
@@ -522,6 +573,7 @@ def serve(args) -> int:
         f"  3-D view        http://{args.host}:{args.viser_port}/ (next free port if busy)",
         file=sys.stderr,
     )
+    print(_access_note(access), file=sys.stderr, flush=True)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     uvicorn.run(
         app,

@@ -23,7 +23,9 @@ import viser
 import viser.transforms as vtf
 from viser import uplot
 
+from server.access import AccessPolicy
 from server.resources import bundled_scenarios
+from server.session import ActionResult
 from sim_core.frames import rot_i_body, rot_y
 from sim_core.supervisor import Mode
 from sim_core.twin import Twin
@@ -201,13 +203,17 @@ class BHABody:
 class Scene:
     """The 3-D view and GUI of one Session (see the module docstring)."""
 
-    def __init__(self, server: viser.ViserServer, session):
+    def __init__(self, server: viser.ViserServer, session, access: AccessPolicy | None = None):
         self.server = server
         self.session = session
+        self.access = access if access is not None else AccessPolicy()
+        self.unlocked: set[int] = set()  # Viser client ids that presented the control token
         sc = server.scene
         sc.set_up_direction("-z")
         sc.world_axes.visible = False
-        server.gui.configure_theme(control_width="large", dark_mode=True, show_logo=False)
+        server.gui.configure_theme(
+            control_width="large", dark_mode=True, show_logo=False, show_share_button=False
+        )
         self.static: list = []
         self.true_path = GrowingPath(server, "/well/true", C_TRUE, 4.0)
         self.est_path = GrowingPath(server, "/well/estimated", C_EST, 3.0)
@@ -457,8 +463,51 @@ class Scene:
         if sc.name in self.d_scen.options:
             self.d_scen.value = sc.name
 
+    def may_control(self, client_id: int | None) -> bool:
+        """May this Viser client press the panel's buttons? (The token, when one is needed.)"""
+        if not self.access.token_required:
+            return True
+        return client_id is not None and client_id in self.unlocked
+
+    def unlock(self, client_id: int, token: str) -> bool:
+        """A tab presents the token: True (and its buttons work) when it is the right one."""
+        ok = self.access.token_required and self.access.token_ok(token.strip())
+        if ok:
+            self.unlocked.add(client_id)
+        return ok
+
+    def _guard_panel(self) -> None:
+        """With a control token, each browser tab unlocks the panel by entering it once."""
+        if not self.access.token_required:
+            return
+
+        @self.server.on_client_connect
+        def _(client) -> None:
+            with client.gui.add_folder("Control token", order=-1.0):
+                field = client.gui.add_text("Token", "", hint="needed to press the buttons")
+                button = client.gui.add_button("Unlock controls", icon=viser.Icon.LOCK_OPEN)
+
+            @button.on_click
+            def _(event) -> None:
+                ok = self.unlock(client.client_id, field.value)
+                field.value = ""
+                client.add_notification(
+                    "Controls unlocked" if ok else "Unlock: refused",
+                    "this tab may now control the rig" if ok else "token: wrong control token",
+                    auto_close_seconds=4.0,
+                    color="green" if ok else "red",
+                )
+
+        @self.server.on_client_disconnect
+        def _(client) -> None:
+            self.unlocked.discard(client.client_id)
+
     def _wire_callbacks(self) -> None:
         s = self.session
+        self._guard_panel()
+        locked = ActionResult(
+            False, 401, "token: this tab has not presented the control token (Control token)"
+        )
 
         def report(event, what: str, res) -> None:
             if event.client is None:
@@ -472,8 +521,24 @@ class Scene:
                 color="green" if res.ok else "red",
             )
 
+        def control(register):
+            """Register a callback that runs only for a client allowed to control the rig."""
+
+            def deco(fn):
+                def guarded(event) -> None:
+                    client = getattr(event, "client", None)
+                    if not self.may_control(None if client is None else client.client_id):
+                        report(event, "Refused", locked)
+                        return
+                    fn(event)
+
+                register(guarded)
+                return fn
+
+            return deco
+
         def act(handle, what: str, kind: str, **kw):
-            @handle.on_click
+            @control(handle.on_click)
             def _(event) -> None:
                 report(event, what, s.call(kind, **kw))
 
@@ -482,24 +547,24 @@ class Scene:
         act(self.b_resume, "Resume", "resume")
         act(self.b_jam, "Jam drilling", "jam")
 
-        @self.b_reset.on_click
+        @control(self.b_reset.on_click)
         def _(event) -> None:
             report(event, "Reset", s.rebuild(scenario=s.sc, what="reset"))
 
-        @self.s_speed.on_update
+        @control(self.s_speed.on_update)
         def _(event) -> None:
             if float(self.s_speed.value) != s.speed:
                 res = s.call("speed", speed=float(self.s_speed.value))
                 if not res.ok:
                     report(event, "Speed", res)
 
-        @self.b_bent.on_click
+        @control(self.b_bent.on_click)
         def _(event) -> None:
             report(
                 event, "Bent angle", s.call("bent_angle", bent_angle_deg=float(self.d_bent.value))
             )
 
-        @self.b_ctrl.on_click
+        @control(self.b_ctrl.on_click)
         def _(event) -> None:
             report(
                 event,
@@ -507,7 +572,7 @@ class Scene:
                 s.rebuild({"controller": {"kind": self.d_ctrl.value}}, what="controller"),
             )
 
-        @self.b_path.on_click
+        @control(self.b_path.on_click)
         def _(event) -> None:
             report(
                 event,
@@ -515,7 +580,7 @@ class Scene:
                 s.rebuild({"path": {"method": self.d_path.value}}, what="path"),
             )
 
-        @self.b_targets.on_click
+        @control(self.b_targets.on_click)
         def _(event) -> None:
             try:
                 targets = json.loads(self.t_targets.value)
@@ -526,7 +591,7 @@ class Scene:
                 return
             report(event, "Targets", s.rebuild({"targets": targets}, what="targets"))
 
-        @self.b_scen.on_click
+        @control(self.b_scen.on_click)
         def _(event) -> None:
             from server.session import invalid
             from sim_core.config import ScenarioError, load_scenario

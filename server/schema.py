@@ -22,6 +22,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from sim_core.config import MAX_NAME_CHARS, MAX_SCENARIO_FILE_BYTES, MAX_TARGETS
 from sim_core.guidance import TargetGuidance
 from sim_core.telemetry import Frame
 
@@ -337,9 +338,14 @@ class BentAngleBody(_Body):
     bent_angle_deg: float = Field(gt=0.0, description="one of the scenario's available bent subs")
 
 
+Point3 = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z], m")]
+
+
 class TargetsBody(_Body):
-    targets: list[list[float]] = Field(
-        min_length=1, description="[[x, y, z], …] in {I} (north, east, down), metres"
+    targets: list[Point3] = Field(
+        min_length=1,
+        max_length=MAX_TARGETS,
+        description="[[x, y, z], …] in {I} (north, east, down), metres, by increasing depth",
     )
 
 
@@ -359,9 +365,19 @@ class ResetBody(_Body):
 class ScenarioBody(_Body):
     """Exactly one of: a bundled scenario's name, a scenario as JSON, a scenario as YAML text."""
 
-    name: str | None = Field(None, description="bundled scenario, e.g. 's3-jam'")
+    name: str | None = Field(
+        None, max_length=MAX_NAME_CHARS, description="bundled scenario, e.g. 's3-jam'"
+    )
     scenario: dict | None = Field(None, description="scenario fields as in a scenario file")
-    yaml: str | None = Field(None, description="a scenario file's text")
+    yaml: str | None = Field(
+        None, max_length=MAX_SCENARIO_FILE_BYTES, description="a scenario file's text"
+    )
+
+
+class ErrorReply(BaseModel):
+    """A refused request: what was wrong, naming the field."""
+
+    detail: str
 
 
 class ActionReply(BaseModel):

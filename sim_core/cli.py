@@ -88,6 +88,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--loop", action="store_true", help="start the next run (next seed) when one finishes"
     )
+    s.add_argument(
+        "--token",
+        help="control token that actions must present (default: $DRILLTWIN_TOKEN; generated "
+        "and printed when --host is beyond loopback; none needed on loopback)",
+    )
+    s.add_argument(
+        "--allow-origin",
+        action="append",
+        metavar="ORIGIN",
+        help="another web origin (http://host:port) allowed to send actions; repeatable",
+    )
     s.set_defaults(func=cmd_serve)
     return p
 

@@ -227,14 +227,36 @@ setInterval(() => {
 }, 1000);
 
 // ------------------------------------------------------------------ actions
+// The control token (needed when the service listens beyond loopback): from ?token=… in the
+// address, else asked for once when an action is refused with 401; kept for this tab only.
+function controlToken() {
+  const fromUrl = new URLSearchParams(location.search).get("token");
+  if (fromUrl) sessionStorage.setItem("drilltwin-token", fromUrl);
+  return sessionStorage.getItem("drilltwin-token") || "";
+}
+
+async function sendAction(path, body) {
+  const headers = { "Content-Type": "application/json" };
+  const token = controlToken();
+  if (token) headers.Authorization = `Bearer ${token}`;
+  return fetch(`/api/actions/${path}`, {
+    method: "POST",
+    headers,
+    body: body === undefined ? "" : JSON.stringify(body),
+  });
+}
+
 async function post(path, body) {
   const toast = $("toast");
   try {
-    const r = await fetch(`/api/actions/${path}`, {
-      method: "POST",
-      headers: { "Content-Type": "application/json" },
-      body: body === undefined ? undefined : JSON.stringify(body),
-    });
+    let r = await sendAction(path, body);
+    if (r.status === 401) {
+      const given = window.prompt("Control token (printed when drilltwin serve started):");
+      if (given) {
+        sessionStorage.setItem("drilltwin-token", given.trim());
+        r = await sendAction(path, body);
+      }
+    }
     const j = await r.json();
     toast.textContent = r.ok ? j.message : `refused: ${j.detail || j.message}`;
     toast.className = "toast " + (r.ok ? "good" : "bad");

@@ -11,6 +11,9 @@ from server.schema import LiveState
 from tests.server.conftest import wait_for
 
 
+JSON = {"content-type": "application/json"}
+
+
 def state(c: httpx.Client) -> dict:
     r = c.get("/api/state")
     assert r.status_code == 200
@@ -25,6 +28,9 @@ def assert_stepping(c: httpx.Client) -> None:
 
 
 def post(c: httpx.Client, path: str, body=None) -> httpx.Response:
+    """An action as the page sends it: JSON, an empty JSON body for actions without fields."""
+    if body is None:
+        return c.post(f"/api/actions/{path}", content=b"", headers=JSON)
     return c.post(f"/api/actions/{path}", json=body)
 
 
@@ -158,7 +164,7 @@ def test_targets_outside_the_envelope(client):
     r = post(client, "targets", {"targets": [[0.5, 0.0, 0.2], [0.6, 0.0, 0.5]]})
     assert r.status_code == 422
     msg = r.json()["detail"]
-    assert "envelope" in msg and "targets[0]" in msg
+    assert "envelope" in msg and "target 1" in msg
     r = post(client, "targets", {"targets": [[0.0, 0.0]]})
     assert r.status_code == 422 and "targets" in r.json()["detail"]
     r = post(client, "targets", {"targets": []})
@@ -187,7 +193,7 @@ def test_bad_scenarios(client):
     assert r.status_code == 422 and "yaml" in r.json()["detail"]
     r = post(client, "bent-angle", {"bent_angle_deg": 7.0})
     assert r.status_code == 422 and "bent_angle_deg" in r.json()["detail"]
-    assert client.post("/api/actions/warp").status_code == 404
+    assert client.post("/api/actions/warp", headers=JSON).status_code == 404
     assert_stepping(client)
 
 
