@@ -212,7 +212,9 @@ def _wait_healthy(name: str, env: dict, timeout: float = 240.0) -> float:
         if health == "healthy":
             return time.monotonic() - t0
         logs = _docker("logs", name, env=env, check=False)
-        assert state["Running"], f"the container stopped: {logs.stdout[-2000:]}{logs.stderr[-2000:]}"
+        assert state["Running"], (
+            f"the container stopped: {logs.stdout[-2000:]}{logs.stderr[-2000:]}"
+        )
         assert health != "unhealthy", f"HEALTHCHECK failed: {state['Health']}"
         assert time.monotonic() - t0 < timeout, f"not healthy after {timeout} s ({health})"
         time.sleep(2)

@@ -10,7 +10,6 @@ import httpx
 from server.schema import LiveState
 from tests.server.conftest import wait_for
 
-
 JSON = {"content-type": "application/json"}
 
 

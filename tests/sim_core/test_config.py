@@ -108,7 +108,9 @@ def test_bad_files(tmp_path):
     with pytest.raises(ScenarioError, match="is a directory"):
         load_scenario(tmp_path)
     latin = tmp_path / "latin1.yaml"
-    latin.write_bytes("name: Bohrloch Nr. 1 – Süd\ntargets: [[0, 0, 0.3]]\n".encode("latin-1", "replace"))
+    latin.write_bytes(
+        "name: Bohrloch Nr. 1 – Süd\ntargets: [[0, 0, 0.3]]\n".encode("latin-1", "replace")
+    )
     with pytest.raises(ScenarioError, match="not UTF-8"):
         load_scenario(latin)
     big = tmp_path / "big.yaml"
