@@ -36,16 +36,13 @@ CONTEXT_DIRS = ("sim_core", "server", "web", "scenarios")
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "drilltwin"
 
 
-def _docker(*args: str, env: dict, timeout: float = 60, check: bool = True, **kw):
-    return subprocess.run(
-        ["docker", *args],
-        env=env,
-        timeout=timeout,
-        check=check,
-        capture_output=True,
-        text=True,
-        **kw,
+def _docker(*args: str, env: dict, timeout: float = 60, check: bool = True):
+    got = subprocess.run(
+        ["docker", *args], env=env, timeout=timeout, capture_output=True, text=True
     )
+    if check and got.returncode != 0:
+        raise AssertionError(f"docker {' '.join(args)}: {got.stderr[-3000:]}{got.stdout[-2000:]}")
+    return got
 
 
 def _daemon_up(env: dict) -> bool:
