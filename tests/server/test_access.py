@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from server.access import AccessPolicy, is_loopback, make_policy, normalise_origin, refusal
-from sim_core.cli import main
+from server.cli import main
 
 JSON = {"content-type": "application/json"}
 TOKEN = "s3cret-token-for-tests"
