@@ -13,10 +13,15 @@
 #   docker build --build-arg BASE_IMAGE=local/bookworm-python:3.11 -t drilltwin .
 ARG BASE_IMAGE=python:3.11-slim
 
-# The sources, without the wheelhouse (so the application layer below stays small).
+# The sources, the dependency list taken from pyproject.toml, and the wheels when given: the
+# dependency layer below then depends on the list and the wheels only (a change of the code or
+# of pyproject.toml's other settings rebuilds only the application layer).
 FROM ${BASE_IMAGE} AS source
 COPY . /build/
-RUN rm -rf /build/wheelhouse /build/Dockerfile
+RUN set -eu; mkdir -p /deps; \
+    python3 -c "import tomllib; print('\n'.join(tomllib.load(open('/build/pyproject.toml', 'rb'))['project']['dependencies']))" > /deps/requirements.txt; \
+    if [ -d /build/wheelhouse ]; then mv /build/wheelhouse/*.whl /deps/ 2>/dev/null || true; fi; \
+    rm -rf /build/wheelhouse /build/Dockerfile
 
 FROM ${BASE_IMAGE}
 # Settings and metadata first: each instruction is cheap here, before the large layers.
@@ -34,14 +39,13 @@ HEALTHCHECK --interval=5s --timeout=5s --start-period=60s --retries=3 \
 ENTRYPOINT ["drilltwin", "serve", "--host", "0.0.0.0", "--port", "8000", "--viser-port", "8080"]
 CMD []
 
-# The dependencies (their own layer: rebuilt only when pyproject.toml or the wheels change).
-# A wheelhouse/ in the build context is used instead of the network when present.
-COPY pyproject.toml wheelhouse* /wheels/
+# The dependencies (their own layer). With wheels in the build context's wheelhouse/, pip
+# installs from them alone (no network); without, it downloads from PyPI.
+COPY --from=source /deps /deps
 RUN set -eu; python3 -m venv /opt/venv; \
-    if ls /wheels/*.whl >/dev/null 2>&1; then set -- --no-index --find-links /wheels; fi; \
-    python3 -c "import tomllib; print('\n'.join(tomllib.load(open('/wheels/pyproject.toml', 'rb'))['project']['dependencies']))" > /tmp/requirements.txt; \
-    pip install "$@" "setuptools>=68" wheel -r /tmp/requirements.txt; \
-    rm -rf /wheels /tmp/requirements.txt
+    if ls /deps/*.whl >/dev/null 2>&1; then set -- --no-index --find-links /deps; fi; \
+    pip install "$@" "setuptools>=68" wheel -r /deps/requirements.txt; \
+    rm -rf /deps
 
 # The application (a regular install: the page and the scenarios go to /opt/venv/share/drilltwin)
 COPY --from=source /build /build

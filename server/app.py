@@ -525,7 +525,11 @@ def serve(args) -> int:
     except ValueError as exc:
         return fail(str(exc))
     try:
-        sc = load_scenario(args.scenario) if args.scenario else default_scenario()
+        sc = (
+            load_scenario(resources.scenario_path(args.scenario))
+            if args.scenario
+            else default_scenario()
+        )
         app = create_app(
             Settings(
                 scenario=sc,

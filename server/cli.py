@@ -1,8 +1,10 @@
 """`drilltwin` command line: run | serve.
 
 Each subcommand imports what it needs when it runs (the simulation core for `run`, the web stack
-for `serve`), so `drilltwin --help` starts at once. User mistakes (missing file, schema errors, targets outside the competition envelope) print one
-clear message naming the field and exit with code 2, never a traceback.
+for `serve`), so `drilltwin --help` starts at once. User mistakes (missing, unreadable or
+non-UTF-8 file, schema errors, targets outside the competition envelope, an output directory
+that cannot be written) print one clear message naming the field and exit with code 2, never a
+traceback. A scenario argument is a file or the name of a bundled scenario.
 """
 
 from __future__ import annotations
@@ -31,23 +33,27 @@ def _progress_printer():
 
 def cmd_run(args: argparse.Namespace) -> int:
     # the core (CasADi, SciPy) and the writers (matplotlib): only when running
+    from server.downloads import ascii_filename
     from server.outputs.console import print_summary
     from server.outputs.run_files import write_outputs
-    from sim_core.config import ScenarioError, load_scenario
+    from server.resources import scenario_path
+    from sim_core.config import ScenarioError, load_scenario, updated_scenario
     from sim_core.twin import Twin
 
     try:
-        sc = load_scenario(args.scenario)
+        sc = load_scenario(scenario_path(args.scenario))
         if args.seed is not None:
-            sc = sc.model_copy(update={"seed": args.seed})
+            sc = updated_scenario(sc, {"seed": args.seed}, source="--seed")
+    except ScenarioError as exc:
+        return _fail(str(exc))
+    out = Path(args.out) if args.out else Path("runs") / ascii_filename(sc.name)
+    problem = writable_dir(out)  # before the run, not after it
+    if problem:
+        return _fail(f"--out {out}: {problem}")
+    try:
         twin = Twin(sc)
     except ScenarioError as exc:
         return _fail(str(exc))
-    out = Path(args.out) if args.out else Path("runs") / sc.name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        return _fail(f"--out {out}: cannot create the directory ({exc.strerror})")
     print(f"drilltwin: running '{sc.name}' (seed {twin.seed}) …", file=sys.stderr)
     result = twin.run(progress=None if args.quiet else _progress_printer())
     if not args.quiet and sys.stderr.isatty():
@@ -55,6 +61,34 @@ def cmd_run(args: argparse.Namespace) -> int:
     files = write_outputs(result, out, plots=not args.no_plots, scenario=sc)
     print_summary(result.summary, files)
     return 0
+
+
+def writable_dir(out: Path) -> str | None:
+    """Why `out` cannot take the run's files (None: it can); creates it if need be."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        return "exists and is not a directory"
+    except OSError as exc:
+        return f"cannot create the directory ({exc.strerror or exc})"
+    if not out.is_dir():
+        return "is not a directory"
+    probe = out / ".drilltwin-write-test"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        return f"cannot write there ({exc.strerror or exc})"
+    return None
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("drilltwin")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        return "unknown (not installed)"
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -67,22 +101,46 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="drilltwin", description="Digital twin of the Drillbotics miniature drilling rig."
     )
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="run a scenario headless and write results")
-    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument(
+        "scenario", help="scenario YAML file, or the name of a bundled one (e.g. s3-jam)"
+    )
     r.add_argument("--out", help="output directory (default runs/<scenario name>)")
-    r.add_argument("--seed", type=int, help="override the scenario's seed")
+    r.add_argument("--seed", type=int, help="override the scenario's seed (0 to 2**32 - 1)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("serve", help="serve the live twin (REST, rig-floor page, 3-D view)")
-    s.add_argument("--scenario", help="scenario YAML (default: S3 with full noise)")
-    s.add_argument("--host", default="127.0.0.1")
-    s.add_argument("--port", type=int, default=8000)
-    s.add_argument("--viser-port", type=int, default=8080)
-    s.add_argument("--speed", type=float, default=10.0, help="real time × speed (1–200)")
+    s.add_argument(
+        "--scenario",
+        help="scenario YAML file, or the name of a bundled one (default: s3-competition-noisy, "
+        "S3 with full noise)",
+    )
+    s.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0: every "
+        "interface, and then actions need the control token)",
+    )
+    s.add_argument(
+        "--port",
+        type=int,
+        default=8000,
+        help="port of the REST API, the docs and the rig-floor page (default 8000)",
+    )
+    s.add_argument(
+        "--viser-port",
+        type=int,
+        default=8080,
+        help="port of the 3-D view (default 8080; the next free one if busy)",
+    )
+    s.add_argument(
+        "--speed", type=float, default=10.0, help="real time × speed, 1 to 200 (default 10)"
+    )
     s.add_argument(
         "--demo", action="store_true", help="demo switch: allow bent-angle changes at any time"
     )

@@ -42,3 +42,12 @@ def bundled_scenarios() -> dict[str, Path]:
     if d is None:
         return {}
     return {p.stem: p for p in sorted(d.glob("*.yaml"))}
+
+
+def scenario_path(given: str) -> Path:
+    """A scenario argument as a file: an existing path, else a bundled scenario by name
+    (`s3-jam` or `s3-jam.yaml`); the path as given when neither exists (its error names it)."""
+    p = Path(given)
+    if p.exists() or p.parent != Path("."):
+        return p
+    return bundled_scenarios().get(p.name.removesuffix(".yaml"), p)

@@ -191,16 +191,22 @@ class TargetGuidance:
     remaining: bool  # False once the bit is deeper (TVD) than the target or flagged passed
 
     def as_dict(self) -> dict:
-        """Rig-floor numbers in display units (°/m, degrees, m); None for undefined angles."""
+        """Rig-floor numbers in display units (°/m, degrees, m); None for undefined angles.
+
+        A target that is no longer remaining (the bit is at or below its depth) keeps its
+        distances, but the steering numbers — DLS required, reachable, the direction to it and
+        the tool face — are None: an arc back up to a target the bit has reached means nothing
+        (a few mm away it asks for thousands of °/m and points up-hole)."""
+        steer = self.remaining
 
         def deg(a: float) -> float | None:
-            return None if math.isnan(a) else math.degrees(a)
+            return None if math.isnan(a) or not steer else math.degrees(a)
 
         return {
             "index": self.index,
-            "dls_required_deg_m": self.dls_required_deg_m,
+            "dls_required_deg_m": self.dls_required_deg_m if steer else None,
             "bha_dls_deg_m": math.degrees(self.bha_dls_rad_m),
-            "reachable": self.reachable,
+            "reachable": self.reachable if steer else None,
             "distance_3d_m": self.distance_3d_m,
             "distance_across_m": self.distance_across_m,
             "along_hole_m": self.along_hole_m,

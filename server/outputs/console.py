@@ -7,7 +7,17 @@ from pathlib import Path
 
 
 def _cm(v) -> str:
-    return "   n/a" if v is None else f"{100.0 * v:6.2f}"
+    """A length in m as `  1.23 cm`; `   n/a   ` (no unit) when there is none."""
+    return "   n/a   " if v is None else f"{100.0 * v:6.2f} cm"
+
+
+def _angle(deg: float | None) -> str:
+    """A direction in whole degrees, [0°, 360°): 359.6° reads 0°, not 360°."""
+    return "–" if deg is None else f"{round(deg) % 360:d}°"
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
 
 
 def _guidance_line(g: dict, at_depth: bool = False) -> str:
@@ -18,14 +28,14 @@ def _guidance_line(g: dict, at_depth: bool = False) -> str:
             f"target {g['index'] + 1} (at its depth): {100 * g['distance_3d_m']:.2f} cm away, "
             f"{100 * g['distance_across_m']:.2f} cm across the hole"
         )
-    tf = g["tool_face_deg"]
-    az = g["azimuth_to_target_deg"]
+    inc = g["inclination_to_target_deg"]
     return (
         f"target {g['index'] + 1}: DLS req {g['dls_required_deg_m']:5.1f} of "
         f"{g['bha_dls_deg_m']:.1f} °/m ({'reachable' if g['reachable'] else 'NOT reachable'}), "
         f"dist {100 * g['distance_3d_m']:.2f} cm (across {100 * g['distance_across_m']:.2f}), "
-        f"dir az {'–' if az is None else f'{az:.0f}°'} inc {g['inclination_to_target_deg'] or 0:.0f}°, "
-        f"tool face {'–' if tf is None else f'{tf:.0f}°'} ({g['tool_face_mode']})"
+        f"dir az {_angle(g['azimuth_to_target_deg'])} "
+        f"inc {'–' if inc is None else f'{inc:.0f}°'}, "
+        f"tool face {_angle(g['tool_face_deg'])} ({g['tool_face_mode']})"
     )
 
 
@@ -38,12 +48,12 @@ def print_summary(s: dict, files: list[Path] | None = None) -> None:
         f"bent angle {s['bent_angle_deg']:.2f}° (DLS {s['bha_dls_deg_m']:.1f} °/m)"
     )
     sa, se = s["score_actual"], s["score_estimated"]
-    print(f"  score (sum of misses)  actual {_cm(sa)} cm   estimated {_cm(se)} cm")
+    print(f"  score (sum of misses)  actual {_cm(sa)}   estimated {_cm(se)}")
     print("  target   miss actual   miss estimated   horizontal at TVD")
     hm = s.get("horizontal_miss_at_tvd_actual") or [None] * len(s["target_errors_estimated"])
     ea = s["target_errors_actual"] or [None] * len(s["target_errors_estimated"])
     for i, (a, e, h) in enumerate(zip(ea, s["target_errors_estimated"], hm, strict=False)):
-        print(f"  {i + 1:>6}   {_cm(a)} cm      {_cm(e)} cm        {_cm(h)} cm")
+        print(f"  {i + 1:>6}   {_cm(a)}      {_cm(e)}        {_cm(h)}")
     g = s.get("guidance_at_targets")
     if g:
         print("  guidance when the bit reached each target's depth (from the estimate):")
@@ -55,9 +65,9 @@ def print_summary(s: dict, files: list[Path] | None = None) -> None:
     if sv.get("taken"):
         err = sv.get("bit_error_actual_m")
         print(
-            f"  surveys: {sv['stations']} stations every {100 * sv['interval_m']:.1f} cm "
+            f"  surveys: {_plural(sv['stations'], 'station')} every {100 * sv['interval_m']:.1f} cm "
             f"({sv['failed_qc']} failed QC, {sv['retakes']} re-measured)"
-            + ("" if err is None else f"; projection to the bit {_cm(err).strip()} cm from truth")
+            + ("" if err is None else f"; projection to the bit {_cm(err).strip()} from truth")
         )
     rtf = s.get("realtime_factor")
     print(

@@ -88,10 +88,17 @@ def _f(v, fmt: str = "{:.4f}", none: str = "–") -> str:
     return html.escape(str(v))
 
 
+def _dir(v, decimals: int = 1) -> str:
+    """A direction (azimuth, tool face) in degrees in [0, 360) at `decimals`: 359.96 → 0.0."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return f"{round(float(v), decimals) % 360.0:.{decimals}f}"
+
+
 def _tool_face(rec: SurveyRecord) -> str:
     tf = rec.station.tool_face_rad
     deg = None if tf is None or math.isnan(tf) else math.degrees(tf)
-    return _f(deg, "{:.0f}") + f" ({rec.tool_face_mode[0]})"
+    return _dir(deg, 0) + f" ({rec.tool_face_mode[0]})"
 
 
 def _table(head: list[str], body: list[list], cls: str = "") -> str:
@@ -117,9 +124,9 @@ def _guidance_rows(entry: dict) -> list[list]:
                     _f(100 * g["distance_3d_m"], "{:.2f}"),
                     _f(100 * g["distance_across_m"], "{:.2f}"),
                     _f(100 * g["along_hole_m"], "{:.2f}"),
-                    _f(g["azimuth_to_target_deg"], "{:.1f}"),
+                    _dir(g["azimuth_to_target_deg"], 1),
                     _f(g["inclination_to_target_deg"], "{:.1f}"),
-                    _f(g["tool_face_deg"], "{:.0f}") + f" ({g['tool_face_mode'][0]})",
+                    _dir(g["tool_face_deg"], 0) + f" ({g['tool_face_mode'][0]})",
                 ]
             )
     return out
@@ -262,7 +269,7 @@ def end_of_well_html(result: RunResult, plot_dir: str | Path | None = None) -> s
             [
                 f"{r['md_m']:.4f}",
                 f"{r['inclination_deg']:.2f}",
-                f"{r['azimuth_deg']:.2f}",
+                _dir(r["azimuth_deg"], 2),
                 f"{r['tvd_m']:.4f}",
                 f"{r['north_m']:.4f}",
                 f"{r['east_m']:.4f}",

@@ -14,6 +14,7 @@ after the first run only the application layer is rebuilt.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -172,8 +173,10 @@ def image(docker_env):
     finally:
         shutil.rmtree(ctx, ignore_errors=True)
     assert got.returncode == 0, got.stdout[-3000:] + got.stderr[-3000:]
-    _docker("image", "prune", "-f", env=docker_env, check=False)  # earlier builds' layers
-    return IMAGE
+    yield IMAGE
+    # earlier builds' layers (slow to delete with vfs; the next build's cache stays)
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        _docker("image", "prune", "-f", env=docker_env, timeout=900, check=False)
 
 
 @pytest.fixture(scope="module")

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -68,3 +71,91 @@ def test_bad_scenarios_exit_2_with_a_clear_message(tmp_path, text, expect):
 def test_missing_file_exits_2(tmp_path):
     r = drilltwin("run", str(tmp_path / "nope.yaml"))
     assert r.returncode == 2 and "not found" in r.stderr and "Traceback" not in r.stderr
+
+
+# ----------------------------------------------------------------------------- user mistakes
+def _no_traceback(r: subprocess.CompletedProcess, *words: str) -> None:
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr
+    assert "running" not in r.stderr  # refused before the run, not after it
+    for w in words:
+        assert w in r.stderr, r.stderr
+
+
+def test_negative_seed(tmp_path):
+    s1 = str(SCENARIOS / "s1-simple.yaml")
+    _no_traceback(drilltwin("run", s1, "--seed", "-1", "--out", str(tmp_path)), "seed")
+    _no_traceback(_bad(tmp_path, GOOD_TARGETS + "seed: -1\n"), "seed")
+
+
+def test_unwritable_out_is_found_before_the_run(tmp_path):
+    s1 = str(SCENARIOS / "s1-simple.yaml")
+    a_file = tmp_path / "taken"
+    a_file.write_text("")
+    _no_traceback(drilltwin("run", s1, "--out", str(a_file)), "--out", "not a directory")
+    _no_traceback(drilltwin("run", s1, "--out", str(a_file / "sub")), "--out", "cannot create")
+    if os.geteuid() == 0:
+        ro = Path("/proc")  # root writes anywhere else; nobody can create a file in /proc
+    else:
+        ro = tmp_path / "read-only"
+        ro.mkdir()
+        ro.chmod(0o555)
+    _no_traceback(drilltwin("run", s1, "--out", str(ro)), "--out", "cannot write")
+
+
+def test_directory_non_utf8_and_huge_scenarios(tmp_path):
+    _no_traceback(drilltwin("run", str(tmp_path)), "is a directory")
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(GOOD_TARGETS.encode() + "name: Süd\n".encode("latin-1"))
+    _no_traceback(drilltwin("run", str(latin)), "not UTF-8")
+    _no_traceback(
+        _bad(tmp_path, GOOD_TARGETS + "description: " + "x" * 20_000 + "\n"), "description"
+    )
+    big = tmp_path / "big.yaml"
+    big.write_text(GOOD_TARGETS + "description: " + "x" * 2_000_000 + "\n")
+    _no_traceback(drilltwin("run", str(big)), "too large")
+
+
+def test_a_thousand_targets_refused_at_once(tmp_path):
+    targets = ", ".join(f"[0, 0, {0.11 + 0.0005 * k:.4f}]" for k in range(1000))
+    text = f"targets: [{targets}]\nenvelope: {{enforce: false}}\n"
+    t0 = time.monotonic()
+    _no_traceback(_bad(tmp_path, text), "targets", "20")
+    assert time.monotonic() - t0 < 60
+
+
+def test_envelope_error_names_the_field(tmp_path):
+    r = _bad(tmp_path, "targets: [[0, 0, 0.2], [0.3, 0.2, 0.5]]\n")
+    _no_traceback(r, "targets: ", "target 2")
+    assert "(top level)" not in r.stderr and "targets[1]" not in r.stderr
+
+
+def test_version():
+    r = drilltwin("--version")
+    assert r.returncode == 0 and r.stdout.startswith("drilltwin ")
+    assert r.stdout.split()[1][0].isdigit() or "unknown" in r.stdout
+
+
+def test_every_option_has_help():
+    from server.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, p in sub.choices.items():
+        for action in p._actions:
+            if action.option_strings or action.dest != "help":
+                assert action.help, f"{name} {action.option_strings or action.dest}: no help"
+
+
+def test_bundled_scenario_by_name(tmp_path):
+    from server.resources import scenario_path
+
+    assert scenario_path("s3-jam") == SCENARIOS / "s3-jam.yaml"
+    assert scenario_path("s3-jam.yaml").resolve() == (SCENARIOS / "s3-jam.yaml").resolve()
+    assert scenario_path("no-such-scenario") == Path("no-such-scenario")  # its error names it
+    out = tmp_path / "by-name"
+    r = drilltwin("run", "s1-simple", "--out", str(out), "--no-plots", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "summary.json").read_text())["scenario"] == "s1-simple"
+    r = drilltwin("run", "no-such-scenario", cwd=tmp_path)
+    assert r.returncode == 2 and "not found" in r.stderr

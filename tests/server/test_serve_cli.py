@@ -33,3 +33,15 @@ def test_port_in_use(capsys):
         port = s.getsockname()[1]
         assert main(["serve", "--port", str(port), "--viser-port", "0"]) == 2
     assert "already in use" in capsys.readouterr().err
+
+
+def test_bundled_scenario_by_name(capsys):
+    with socket.socket() as s:  # the scenario is found and loaded; then the busy port stops it
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["serve", "--scenario", "s3-jam", "--port", str(port)]) == 2
+    err = capsys.readouterr().err
+    assert "already in use" in err and "not found" not in err
+    assert main(["serve", "--scenario", "no-such-scenario", "--port", "0"]) == 2
+    assert "not found" in capsys.readouterr().err

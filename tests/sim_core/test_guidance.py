@@ -213,3 +213,26 @@ def test_mode_threshold_is_a_parameter():
     )
     assert g.tool_face_mode == "magnetic"
     assert g.tool_face_rad == g.tool_face_magnetic_rad
+
+
+def test_reached_target_has_no_steering_numbers():
+    """The bit at a target's depth, 0.1 mm from it: its distance, not an arc back up to it."""
+    from sim_core.guidance import guidance_for_targets
+
+    p = np.array([0.0, 0.0, 0.20005])
+    t = np.array([0.0, 0.0, 1.0])
+    targets = [[0.00006, 0.0, 0.2], [0.07, 0.0, 0.5]]
+    at, ahead = guidance_for_targets(p, t, targets, bha_dls_rad_m=0.7575)
+    assert not at.remaining and ahead.remaining
+    d = at.as_dict()
+    for key in (
+        "dls_required_deg_m",
+        "reachable",
+        "azimuth_to_target_deg",
+        "inclination_to_target_deg",
+        "tool_face_deg",
+    ):
+        assert d[key] is None, key
+    assert d["distance_3d_m"] < 1e-3
+    a = ahead.as_dict()
+    assert a["dls_required_deg_m"] is not None and 0.0 <= a["inclination_to_target_deg"] < 90.0
