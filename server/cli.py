@@ -159,6 +159,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="another web origin (http://host:port) allowed to send actions; repeatable",
     )
     s.set_defaults(func=cmd_serve)
+
+    from server.riglink.cli import add_parser as add_emulate_rig
+
+    add_emulate_rig(sub)
+    from server.recording.cli import add_parsers as add_recording
+
+    add_recording(sub)
     return p
 
 
