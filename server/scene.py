@@ -13,6 +13,7 @@ GUI callbacks run on viser's worker threads: they only submit actions to the ses
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import math
 import time
@@ -535,11 +536,15 @@ class Scene:
         )
 
         def report(event, what: str, res) -> None:
-            if event.client is None:
+            """Notify the clicking tab of an action's outcome; never waits for the session
+            (a Future is reported when it resolves, from whichever thread resolves it)."""
+            client = event.client
+            if client is None:
                 return
-            if not hasattr(res, "ok"):  # a Future from rebuild()
-                res = res.result(60)
-            event.client.add_notification(
+            if isinstance(res, concurrent.futures.Future):
+                res.add_done_callback(lambda fut: report(event, what, fut.result()))
+                return
+            client.add_notification(
                 what if res.ok else f"{what}: refused",
                 res.message,
                 auto_close_seconds=4.0,
@@ -547,12 +552,18 @@ class Scene:
             )
 
         def control(register):
-            """Register a callback that runs only for a client allowed to control the rig."""
+            """Register a callback that runs only for a client allowed to control the rig.
+
+            Server-side assignments (the session thread keeping the slider in step with the
+            speed) call the callbacks too, with no client: those are not user actions and are
+            ignored, so a callback never runs an action on the session thread."""
 
             def deco(fn):
                 def guarded(event) -> None:
                     client = getattr(event, "client", None)
-                    if not self.may_control(None if client is None else client.client_id):
+                    if client is None:
+                        return
+                    if not self.may_control(client.client_id):
                         report(event, "Refused", locked)
                         return
                     fn(event)
@@ -565,7 +576,7 @@ class Scene:
         def act(handle, what: str, kind: str, **kw):
             @control(handle.on_click)
             def _(event) -> None:
-                report(event, what, s.call(kind, **kw))
+                report(event, what, s.submit(kind, **kw))
 
         act(self.b_start, "Start", "start")
         act(self.b_pause, "Pause", "pause")
@@ -579,14 +590,17 @@ class Scene:
         @control(self.s_speed.on_update)
         def _(event) -> None:
             if float(self.s_speed.value) != s.speed:
-                res = s.call("speed", speed=float(self.s_speed.value))
-                if not res.ok:
-                    report(event, "Speed", res)
+                fut = s.submit("speed", speed=float(self.s_speed.value))
+                fut.add_done_callback(
+                    lambda f: None if f.result().ok else report(event, "Speed", f.result())
+                )
 
         @control(self.b_bent.on_click)
         def _(event) -> None:
             report(
-                event, "Bent angle", s.call("bent_angle", bent_angle_deg=float(self.d_bent.value))
+                event,
+                "Bent angle",
+                s.submit("bent_angle", bent_angle_deg=float(self.d_bent.value)),
             )
 
         @control(self.b_ctrl.on_click)

@@ -3,6 +3,7 @@ and the share button is off."""
 
 from __future__ import annotations
 
+import concurrent.futures
 from types import SimpleNamespace
 
 import pytest
@@ -10,7 +11,7 @@ import viser
 
 from server.access import AccessPolicy
 from server.scene import Scene
-from server.session import Session
+from server.session import ActionResult, Session
 from tests.server.conftest import s3_noisy
 
 TOKEN = "panel-token-1234"
@@ -61,13 +62,56 @@ def test_panel_open_on_loopback_without_token(scene_with):
 def test_panel_locked_until_the_tab_gives_the_token(scene_with, monkeypatch):
     scene, session, _ = scene_with(AccessPolicy(TOKEN))
     calls = []
-    monkeypatch.setattr(session, "call", lambda kind, **kw: calls.append(kind) or None)
+
+    def submit(kind, **kw):
+        calls.append(kind)
+        fut = concurrent.futures.Future()
+        fut.set_result(ActionResult(True, 200, f"{kind} done"))
+        return fut
+
+    monkeypatch.setattr(session, "submit", submit)
     assert not scene.may_control(None) and not scene.may_control(7)
     notes = click(scene.b_jam, 7)
     assert calls == [] and "refused" in notes[0][0] and "token" in notes[0][1]
     assert not scene.unlock(7, "wrong-token") and not scene.may_control(7)
     assert scene.unlock(7, f" {TOKEN} ")  # the tab's "Unlock controls" with the right token
     assert scene.may_control(7) and not scene.may_control(8)
-    with pytest.raises(AttributeError):  # the fake `call` returns None: it was reached
-        click(scene.b_jam, 7)
-    assert calls == ["jam"]
+    notes = click(scene.b_jam, 7)
+    assert calls == ["jam"] and notes[0][1] == "jam done"
+
+
+def test_server_side_slider_updates_run_no_action(scene_with, monkeypatch):
+    """The session thread sets the slider to follow the speed; viser then calls the slider's
+    callbacks on that same thread. They must not submit (let alone wait for) an action."""
+    scene, session, _ = scene_with(AccessPolicy())
+    calls = []
+    monkeypatch.setattr(session, "submit", lambda kind, **kw: calls.append(kind))
+    monkeypatch.setattr(session, "call", lambda kind, **kw: calls.append(kind))
+    session.speed = 57.38
+    scene.s_speed.value = 57  # what _show_status does on the session thread
+    assert calls == []
+
+
+def test_speed_with_the_scene_attached_never_freezes_the_session():
+    """Issue reproducer: a speed the integer slider cannot show froze the session ~10 s."""
+    import time
+
+    import httpx
+
+    from server.app import Settings
+    from server.testing import LiveServer
+
+    with LiveServer(Settings(scenario=s3_noisy(), port=0, viser_port=0, speed=20.0)) as srv:
+        c = httpx.Client(base_url=srv.url, timeout=15.0)
+        t0 = time.monotonic()
+        r = c.post("/api/actions/speed", json={"speed": 57.38})
+        assert r.status_code == 200 and time.monotonic() - t0 < 5.0
+        last, stalls = c.get("/api/state").json()["t_s"], 0
+        for _ in range(8):  # 4 s: the simulated time moves in every half second
+            time.sleep(0.5)
+            now = c.get("/api/state").json()["t_s"]
+            stalls += now <= last
+            last = now
+        assert stalls == 0
+        assert c.get("/api/state").json()["status"]["speed"] == 57.38  # not the slider's 57
+        c.close()
