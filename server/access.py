@@ -175,7 +175,7 @@ async def send_json_error(send, status: int, message: str, bearer: bool = False)
     """Answer a plain ASGI request with `{"detail": message}` and `status`."""
     import json
 
-    body = json.dumps({"detail": message}).encode()
+    body = json.dumps({"ok": False, "detail": message}).encode()
     headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
     if bearer:
         headers.append((b"www-authenticate", b'Bearer realm="drilltwin"'))

@@ -29,10 +29,12 @@ from fastapi import Body, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from server import resources
 from server.access import AccessPolicy, ActionGuard, make_policy
 from server.downloads import content_disposition
+from server.http_errors import OptionsAnswer, http_error
 from server.limits import BodyLimit
 from server.outputs.end_of_well import end_of_well_html
 from server.schema import (
@@ -101,6 +103,25 @@ def _reply(session: Session, res: ActionResult) -> JSONResponse:
     return JSONResponse(body, status_code=res.code)
 
 
+_WHY = {
+    400: "malformed JSON",
+    401: "no or wrong control token",
+    403: "the request comes from another origin",
+    409: "not allowed now (the reason)",
+    413: "the body is larger than 1 MB",
+    415: "the body is not application/json",
+    422: "a field is invalid (named in `detail`; each in `errors`)",
+    503: "the session is not running or did not answer in time",
+}
+
+
+def documented(*codes: int, ok: dict | None = None) -> dict:
+    """OpenAPI `responses` for an endpoint: its 200 and each refusal it can answer with."""
+    out: dict = {200: ok} if ok else {}
+    out.update({c: {"model": ErrorReply, "description": _WHY[c]} for c in codes})
+    return out
+
+
 def _loc(loc) -> str:
     parts = [str(x) for x in loc if x not in ("body", "query", "path")]
     return ".".join(parts) or "body"
@@ -112,13 +133,13 @@ async def _validation_error(request: Request, exc: RequestValidationError) -> JS
         e = next(e for e in errors if e.get("type") == "json_invalid")
         where = e.get("loc", ["body", "?"])[-1]
         msg = f"body: malformed JSON at position {where}: {e.get('ctx', {}).get('error', '')}"
-        return JSONResponse({"detail": msg.rstrip(": ")}, status_code=400)
+        return JSONResponse({"ok": False, "detail": msg.rstrip(": ")}, status_code=400)
     lines = []
     for e in errors:
         m = str(e.get("msg", "")).removeprefix("Value error, ")
         lines.append(f"{_loc(e.get('loc', ()))}: {m}")
     clean = [{k: v for k, v in e.items() if k in ("loc", "msg", "type")} for e in errors]
-    return JSONResponse({"detail": "; ".join(lines), "errors": clean}, status_code=422)
+    return JSONResponse({"ok": False, "detail": "; ".join(lines), "errors": clean}, status_code=422)
 
 
 # ----------------------------------------------------------------------------- the app
@@ -177,8 +198,10 @@ def create_app(settings: Settings) -> FastAPI:
     app.state.access = access
     app.state.feeds_ended = False
     app.add_middleware(ActionGuard, policy=access)
+    app.add_middleware(OptionsAnswer)
     app.add_middleware(BodyLimit)  # outermost: a huge body is refused before anything reads it
     app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(StarletteHTTPException, http_error)
 
     def viser_port() -> int | None:
         v = getattr(app.state, "viser", None)
@@ -204,7 +227,7 @@ def create_app(settings: Settings) -> FastAPI:
         "/api/frames",
         tags=["read"],
         summary="Frames with t_s > since (for late joiners), oldest first, paged",
-        responses={200: {"model": FramesPage}},
+        responses=documented(422, ok={"model": FramesPage}),
     )
     def frames(
         since: Annotated[float, Query(description="simulated time, s; -1 for the start")] = -1.0,
@@ -233,7 +256,12 @@ def create_app(settings: Settings) -> FastAPI:
             "envelope": sc.envelope.model_dump(),
         }
 
-    @app.get("/api/summary", tags=["read"], summary="The run's summary so far (scores, states)")
+    @app.get(
+        "/api/summary",
+        tags=["read"],
+        summary="The run's summary so far (scores, states)",
+        responses=documented(503),
+    )
     async def summary() -> JSONResponse:
         res = await session.acall("summary")
         if not res.ok:
@@ -287,13 +315,7 @@ def create_app(settings: Settings) -> FastAPI:
             return _reply(session, got)
         return _reply(session, await asyncio.wrap_future(got))
 
-    replies = {
-        200: {"model": ActionReply},
-        401: {"model": ErrorReply, "description": "no or wrong control token"},
-        403: {"model": ErrorReply, "description": "the request comes from another origin"},
-        409: {"model": ActionReply, "description": "not allowed now (the reason)"},
-        415: {"model": ErrorReply, "description": "the body is not application/json"},
-    }
+    replies = documented(400, 401, 403, 409, 413, 415, 422, 503, ok={"model": ActionReply})
 
     @app.post("/api/actions/start", tags=["actions"], responses=replies)
     async def start() -> JSONResponse:
@@ -394,12 +416,6 @@ def create_app(settings: Settings) -> FastAPI:
 
     _add_deliverables(app, session)
 
-    @app.api_route(
-        "/api/{rest:path}", methods=["GET", "POST", "PUT", "DELETE"], include_in_schema=False
-    )
-    def no_such_endpoint(rest: str) -> JSONResponse:
-        return JSONResponse({"detail": f"no endpoint /api/{rest} (see /docs)"}, status_code=404)
-
     # ------------------------------------------------------------------ the page
     web = resources.web_dir()
     if web is not None:
@@ -456,10 +472,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         tags=["deliverables"],
         summary="Definitive survey of the run so far (CSV: header, stations, projection to bit)",
         response_class=Response,
-        responses={
-            200: {"content": {"text/csv": {}}},
-            409: {"model": ActionReply, "description": "the run has no frames yet"},
-        },
+        responses=documented(409, 503, ok={"content": {"text/csv": {}}}),
     )
     async def survey_csv() -> Response:
         res = await snapshot()
@@ -479,10 +492,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         tags=["deliverables"],
         summary="End-of-well report of the run so far (one self-contained HTML page)",
         response_class=Response,
-        responses={
-            200: {"content": {"text/html": {}}},
-            409: {"model": ActionReply, "description": "the run has no frames yet"},
-        },
+        responses=documented(409, 503, ok={"content": {"text/html": {}}}),
     )
     async def report_html() -> Response:
         res = await snapshot()

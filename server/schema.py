@@ -22,7 +22,14 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
-from sim_core.config import MAX_NAME_CHARS, MAX_SCENARIO_FILE_BYTES, MAX_TARGETS
+from sim_core.config import (
+    MAX_NAME_CHARS,
+    MAX_SCENARIO_FILE_BYTES,
+    MAX_SEED,
+    MAX_TARGETS,
+    ControllerConfig,
+    PathConfig,
+)
 from sim_core.guidance import TargetGuidance
 from sim_core.telemetry import Frame
 
@@ -330,7 +337,9 @@ class FramesPage(BaseModel):
 
 # ----------------------------------------------------------------------------- request bodies
 class _Body(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # strict: `{"speed": true}` or `{"start": 0}` is an error, not a number or a bool; extra
+    # fields are errors; every bound the validation applies is in the JSON Schema too
+    model_config = ConfigDict(extra="forbid", strict=True)
 
 
 class SpeedBody(_Body):
@@ -338,10 +347,15 @@ class SpeedBody(_Body):
 
 
 class BentAngleBody(_Body):
-    bent_angle_deg: float = Field(gt=0.0, description="one of the scenario's available bent subs")
+    bent_angle_deg: float = Field(
+        gt=0.0, le=15.0, description="one of the scenario's available bent subs, deg"
+    )
 
 
-Point3 = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z], m")]
+Point3 = Annotated[
+    list[Annotated[float, Field(allow_inf_nan=False)]],
+    Field(min_length=3, max_length=3, description="[x, y, z], m"),
+]
 
 
 class TargetsBody(_Body):
@@ -352,16 +366,27 @@ class TargetsBody(_Body):
     )
 
 
+# the names a scenario accepts, held once in the scenario models
+ControllerKind = ControllerConfig.model_fields["kind"].annotation
+PathMethod = PathConfig.model_fields["method"].annotation
+
+
 class ControllerBody(_Body):
-    kind: str = Field(description="directional controller, see GET /api/scenario `available`")
+    kind: ControllerKind = Field(  # type: ignore[valid-type]
+        description="directional controller (GET /api/scenario `available` lists those usable)"
+    )
 
 
 class PathMethodBody(_Body):
-    method: str = Field(description="reference path method, see GET /api/scenario `available`")
+    method: PathMethod = Field(  # type: ignore[valid-type]
+        description="reference path method, see GET /api/scenario `available`"
+    )
 
 
 class ResetBody(_Body):
-    seed: int | None = Field(None, description="noise seed for the new run (default: keep)")
+    seed: int | None = Field(
+        None, ge=0, le=MAX_SEED, description="noise seed for the new run (default: keep)"
+    )
     start: bool = Field(True, description="start the new run at once")
 
 
@@ -377,10 +402,21 @@ class ScenarioBody(_Body):
     )
 
 
-class ErrorReply(BaseModel):
-    """A refused request: what was wrong, naming the field."""
+class FieldError(BaseModel):
+    loc: list[str | int] = Field(description="where: 'body' or 'query', then the field path")
+    msg: str
+    type: str
 
-    detail: str
+
+class ErrorReply(BaseModel):
+    """A refused request. `detail` says what was wrong, naming the field; a refused action
+    also carries `message` and the run's `status`, a validation error its `errors`."""
+
+    ok: Literal[False] = False
+    detail: str = Field(description="what was wrong, naming the field")
+    message: str | None = None
+    status: RunStatus | None = None
+    errors: list[FieldError] | None = Field(None, description="each invalid field (422)")
 
 
 class ActionReply(BaseModel):
