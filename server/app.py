@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import copy
 import json
 import logging
 import socket
@@ -62,7 +61,7 @@ from sim_core.config import (
     updated_scenario,
 )
 from sim_core.control import available_controllers
-from sim_core.deliverables import result_from_frames, survey_csv_text
+from sim_core.deliverables import survey_csv_text
 from sim_core.planning import PATH_BUILDERS
 
 log = logging.getLogger("drilltwin.server")
@@ -455,14 +454,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
             return ActionResult(
                 False, 409, "deliverables: the run has no frames yet (start it first)"
             )
-
-        def take(twin):
-            _, frames, _ = session.frames_since(-1.0, 10**9)
-            result = result_from_frames(twin, frames, session.run_wall_s)
-            result.survey = copy.deepcopy(result.survey)
-            return result
-
-        return await session.acall("call", fn=take, timeout=30.0)
+        return await session.acall("result", timeout=30.0)
 
     def filename(ext: str) -> str:
         return f"{session.sc.name}-run{session.run_id}-{ext}"
@@ -498,7 +490,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        if not res.data.rows:
+        if not res.data.frames:
             return _reply(session, ActionResult(False, 409, "report: the run has no frames yet"))
 
         def render() -> str:
