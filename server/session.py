@@ -295,24 +295,45 @@ class Session:
         last = time.perf_counter()
         while not self._stop.is_set():
             now = time.perf_counter()
-            dirty = self._drain()
-            frames: list[Frame] = []
-            if self.state == "running":
-                self._debt += (now - last) * self.speed
-                self._run_wall += now - last
-                frames = self._advance(deadline=now + self.step_budget * period)
+            try:
+                self._iterate(now, last, period)
+            except Exception as exc:  # whatever a run raises ends that run, not the service
+                self._end_run_on_error(exc)
             last = now
-            self._measure_speed(now)
-            if self.state == "finished" and self.loop:
-                dirty |= self._maybe_loop(now)
-            if frames or dirty or time.time() - self._last_pub_wall > 1.0:
-                self._publish()
-            if frames or dirty:
-                self._scene_call("update", frames, self.record, self.latest["status"])
             wait = period - (time.perf_counter() - now)
             if wait > 0:
                 self._wake.wait(wait)
             self._wake.clear()
+
+    def _iterate(self, now: float, last: float, period: float) -> None:
+        """One loop iteration: actions, ticks, speed, looping, the feed and the scene."""
+        dirty = self._drain()
+        frames: list[Frame] = []
+        if self.state == "running":
+            self._debt += (now - last) * self.speed
+            self._run_wall += now - last
+            frames = self._advance(deadline=now + self.step_budget * period)
+        self._measure_speed(now)
+        if self.state == "finished" and self.loop:
+            dirty |= self._maybe_loop(now)
+        if frames or dirty or time.time() - self._last_pub_wall > 1.0:
+            self._publish()
+        if frames or dirty:
+            self._scene_call("update", frames, self.record, self.latest["status"])
+
+    def _end_run_on_error(self, exc: BaseException) -> None:
+        """A run raised (stepping, recording, publishing, looping): that run ends in the
+        'error' state with the reason shown (status.error, an alarm); the thread goes on
+        serving actions, so a reset, a start or another scenario starts a new run."""
+        log.error("the run failed:\n%s", traceback.format_exc())
+        self.state = "error"
+        self.error = f"{type(exc).__name__}: {exc}"[:500]
+        self._debt = 0.0
+        try:
+            self._publish()
+        except Exception:  # even the state cannot be shown: publish what surely can be
+            log.error("publishing the failed run's state failed:\n%s", traceback.format_exc())
+            self._publish_minimal()
 
     def _advance(self, deadline: float) -> list[Frame]:
         twin = self.twin
@@ -604,12 +625,40 @@ class Session:
             ],
             "frame": None if f is None else frame_to_wire(f),
         }
-        payload = json.dumps(state, separators=(",", ":"), allow_nan=False)
+        try:
+            payload = json.dumps(state, separators=(",", ":"), allow_nan=False)
+        except (TypeError, ValueError):  # a non-finite or non-JSON value slipped through
+            state = jsonable(state)
+            payload = json.dumps(state, separators=(",", ":"), allow_nan=False, default=str)
+        self._emit(state, payload)
+
+    def _emit(self, state: dict, payload: str) -> None:
         self.seq += 1
         self.latest = state
         self.latest_pair = (self.seq, payload)  # one assignment: readers never see a mix
         self._last_pub_wall = time.time()
         self.hub.publish(self.seq, payload)
+
+    def _publish_minimal(self) -> None:
+        """A LiveState without the run's Frame: the status and the error, nothing computed."""
+        status = {**self._status, "state": self.state, "error": self.error}
+        self._status = status
+        state = {
+            "schema_version": SCHEMA_VERSION,
+            "seq": self.seq + 1,
+            "wall_time_s": time.time(),
+            "t_s": float(self.latest.get("t_s", 0.0)),
+            "mode": str(self.latest.get("mode", Mode.TAG_ROCK.value)),
+            "phase": str(self.latest.get("phase", "vertical")),
+            "reason": f"the run failed: {self.error}",
+            "status": status,
+            "alarms": [{"level": "alarm", "code": "error", "message": str(self.error)}],
+            "tool_face": None,
+            "guidance": [],
+            "recent_transitions": [],
+            "frame": None,
+        }
+        self._emit(state, json.dumps(jsonable(state), separators=(",", ":"), default=str))
 
     _last_pub_wall = 0.0
 
@@ -627,7 +676,8 @@ class Session:
 
     def health(self) -> dict:
         return {
-            "status": "ok" if self.alive and self.state != "error" else "degraded",
+            # the service: a run that failed is shown by `state` and the status's error
+            "status": "ok" if self.alive else "degraded",
             "stepping": self.alive and self.state == "running",
             "thread_alive": self.alive,
             "state": self.state,

@@ -113,3 +113,92 @@ def test_scene_updates_at_least_ten_times_a_second_without_errors():
     assert rate >= 9.5, rate  # real time × 1: one tick per 0.1 s, each one shown
     assert s.scene_errors == 0
     assert scene.est_path.n_points >= 1
+
+
+# ----------------------------------------------------------------------------- a run that fails
+def _fails_then_recovers(s: Session, break_it, mend_it, what: str) -> None:
+    """`break_it()` makes the next iterations raise; the run must end in 'error' with the reason
+    shown and the thread alive; after `mend_it()` a start begins a new run that steps."""
+    s.start()
+    try:
+        wait_for(lambda: s.record.last is not None, what="the first Frame")
+        break_it()
+        wait_for(lambda: s.state == "error", timeout=20, what=f"the run to end ({what})")
+        assert s.alive and s.health()["thread_alive"] and s.health()["status"] == "ok"
+        assert s.error and what in s.error
+        live = wait_for(
+            lambda: (lv := json.loads(s.latest_pair[1]))["status"]["state"] == "error" and lv,
+            what="the failed run's state on the feed",
+        )
+        assert what in live["status"]["error"]
+        assert any(a["code"] == "error" for a in live["alarms"])
+        schema.LiveState.model_validate(live)
+        mend_it()
+        res = s.submit("start").result(30)
+        assert res.ok, res.message
+        run = s.run_id
+        wait_for(
+            lambda: s.state == "running" and s.run_id == run and len(s.record.frames) > 5,
+            timeout=30,
+            what="the new run to step",
+        )
+    finally:
+        assert s.stop()
+
+
+def test_an_exception_while_stepping_ends_the_run_only():
+    s = Session(s3_noisy(), speed=50.0)
+    real = Twin.step
+
+    def broken(self):
+        raise RuntimeError("stepping broke")
+
+    _fails_then_recovers(
+        s,
+        lambda: setattr(Twin, "step", broken),
+        lambda: setattr(Twin, "step", real),
+        "stepping broke",
+    )
+
+
+def test_an_exception_while_publishing_ends_the_run_only(monkeypatch):
+    from server import alarms
+
+    s = Session(s3_noisy(), speed=50.0)
+    real = alarms.alarms
+
+    def broken(*a, **k):
+        raise ValueError("publishing broke")
+
+    _fails_then_recovers(
+        s,
+        lambda: monkeypatch.setattr(alarms, "alarms", broken),
+        lambda: monkeypatch.setattr(alarms, "alarms", real),
+        "publishing broke",
+    )
+
+
+def test_an_exception_while_recording_ends_the_run_only(monkeypatch):
+    s = Session(s3_noisy(), speed=50.0)
+    cls = type(s.record)
+    real = cls.add
+
+    def broken(self, frame):
+        raise KeyError("recording broke")
+
+    _fails_then_recovers(
+        s,
+        lambda: monkeypatch.setattr(cls, "add", broken),
+        lambda: monkeypatch.setattr(cls, "add", real),
+        "recording broke",
+    )
+
+
+def test_a_non_finite_number_in_the_state_is_published_as_null(monkeypatch):
+    """The issue's reproducer went through json.dumps raising on an infinite DLS."""
+    s = Session(s3_noisy(), speed=50.0, autostart=False)
+    real = s._status_now
+    monkeypatch.setattr(s, "_status_now", lambda: {**real(), "bha_dls_deg_m": math.inf})
+    s._publish()
+    live = json.loads(s.latest_pair[1])
+    assert live["status"]["bha_dls_deg_m"] is None
