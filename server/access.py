@@ -139,7 +139,7 @@ def refusal(policy: AccessPolicy, method: str, path: str, headers: dict[str, str
     if ctype != "application/json":
         return 415, (
             "content-type: actions take a JSON body (Content-Type: application/json; "
-            "an empty body is fine for actions without fields)"
+            "{} for actions without fields)"
         )
     if not policy.token_ok(presented_token(headers)):
         what = "a wrong" if presented_token(headers) else "no"

@@ -43,6 +43,7 @@ from server.schema import (
     ErrorReply,
     FramesPage,
     LiveState,
+    NoFields,
     PathMethodBody,
     ResetBody,
     ScenarioBody,
@@ -106,6 +107,7 @@ _WHY = {
     400: "malformed JSON",
     401: "no or wrong control token",
     403: "the request comes from another origin",
+    404: "no such bundled scenario",
     409: "not allowed now (the reason)",
     413: "the body is larger than 1 MB",
     415: "the body is not application/json",
@@ -314,25 +316,24 @@ def create_app(settings: Settings) -> FastAPI:
             return _reply(session, got)
         return _reply(session, await asyncio.wrap_future(got))
 
-    replies = documented(400, 401, 403, 409, 413, 415, 422, 503, ok={"model": ActionReply})
+    replies = documented(400, 401, 403, 404, 409, 413, 415, 422, 503, ok={"model": ActionReply})
 
     @app.post("/api/actions/start", tags=["actions"], responses=replies)
-    async def start() -> JSONResponse:
+    async def start(_: Annotated[NoFields, Body()]) -> JSONResponse:
         """Start the run (a finished run starts over); 409 when already running or paused."""
         return await act("start")
 
     @app.post("/api/actions/pause", tags=["actions"], responses=replies)
-    async def pause() -> JSONResponse:
+    async def pause(_: Annotated[NoFields, Body()]) -> JSONResponse:
         return await act("pause")
 
     @app.post("/api/actions/resume", tags=["actions"], responses=replies)
-    async def resume() -> JSONResponse:
+    async def resume(_: Annotated[NoFields, Body()]) -> JSONResponse:
         return await act("resume")
 
     @app.post("/api/actions/reset", tags=["actions"], responses=replies)
-    async def reset(body: Annotated[ResetBody | None, Body()] = None) -> JSONResponse:
+    async def reset(body: ResetBody) -> JSONResponse:
         """A new run of the current scenario (bent angle and settings kept)."""
-        body = body or ResetBody()
         sc = session.sc
         if body.seed is not None:
             try:
@@ -351,7 +352,7 @@ def create_app(settings: Settings) -> FastAPI:
         return await act("speed", speed=body.speed)
 
     @app.post("/api/actions/jam", tags=["actions"], responses=replies)
-    async def jam() -> JSONResponse:
+    async def jam(_: Annotated[NoFields, Body()]) -> JSONResponse:
         """Jam drilling: stall the downhole motor; the supervisor must notice and recover."""
         return await act("jam")
 
@@ -402,7 +403,10 @@ def create_app(settings: Settings) -> FastAPI:
                 if path is None:
                     have = ", ".join(sorted(resources.bundled_scenarios()))
                     return _reply(
-                        session, invalid(f"name: no bundled scenario '{body.name}' (have: {have})")
+                        session,
+                        ActionResult(
+                            False, 404, f"name: no bundled scenario '{body.name}' (have: {have})"
+                        ),
                     )
                 sc = load_scenario(path)
             elif body.scenario is not None:

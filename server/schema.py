@@ -291,6 +291,10 @@ class _Body(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)
 
 
+class NoFields(_Body):
+    """The body of an action without fields: `{}` (actions take JSON only; see README)."""
+
+
 class SpeedBody(_Body):
     speed: float = Field(ge=1.0, le=200.0, description="real time × speed, 1 to 200")
 
@@ -342,12 +346,24 @@ class ResetBody(_Body):
 class ScenarioBody(_Body):
     """Exactly one of: a bundled scenario's name, a scenario as JSON, a scenario as YAML text."""
 
-    name: str | None = Field(
-        None, max_length=MAX_NAME_CHARS, description="bundled scenario, e.g. 's3-jam'"
+    model_config = ConfigDict(
+        json_schema_extra={
+            "oneOf": [{"required": ["name"]}, {"required": ["scenario"]}, {"required": ["yaml"]}]
+        }
     )
-    scenario: dict | None = Field(None, description="scenario fields as in a scenario file")
-    yaml: str | None = Field(
-        None, max_length=MAX_SCENARIO_FILE_BYTES, description="a scenario file's text"
+
+    # not nullable: a field given is the one meant (exactly one of the three, says `oneOf`)
+    name: str = Field(
+        None,  # type: ignore[assignment]
+        min_length=1,
+        max_length=MAX_NAME_CHARS,
+        description="bundled scenario, e.g. 's3-jam' (404 when there is none of that name)",
+    )
+    scenario: dict = Field(None, description="scenario fields as in a scenario file")  # type: ignore[assignment]
+    yaml: str = Field(
+        None,  # type: ignore[assignment]
+        max_length=MAX_SCENARIO_FILE_BYTES,
+        description="a scenario file's text",
     )
 
 

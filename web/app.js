@@ -280,7 +280,7 @@ async function sendAction(path, body) {
   return fetch(`/api/actions/${path}`, {
     method: "POST",
     headers,
-    body: body === undefined ? "" : JSON.stringify(body),
+    body: JSON.stringify(body === undefined ? {} : body),
   });
 }
 

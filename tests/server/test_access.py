@@ -103,7 +103,7 @@ def test_live_service_loopback_without_token(fresh):
     r = c.post("/api/actions/jam", content=b"", headers={"content-type": "text/plain"})
     assert r.status_code == 415 and "application/json" in r.json()["detail"]
     assert c.get("/api/state").json()["status"]["state"] == "running"  # nothing happened
-    r = c.post("/api/actions/pause", content=b"", headers=JSON)
+    r = c.post("/api/actions/pause", json={})
     assert r.status_code == 200 and r.json()["status"]["state"] == "paused"
 
 

@@ -27,10 +27,8 @@ def assert_stepping(c: httpx.Client) -> None:
 
 
 def post(c: httpx.Client, path: str, body=None) -> httpx.Response:
-    """An action as the page sends it: JSON, an empty JSON body for actions without fields."""
-    if body is None:
-        return c.post(f"/api/actions/{path}", content=b"", headers=JSON)
-    return c.post(f"/api/actions/{path}", json=body)
+    """An action as the page sends it: JSON, `{}` for actions without fields."""
+    return c.post(f"/api/actions/{path}", json={} if body is None else body)
 
 
 # ----------------------------------------------------------------------------- reads
@@ -183,7 +181,7 @@ def test_unknown_controller_and_path_method(client):
 
 def test_bad_scenarios(client):
     r = post(client, "scenario", {"name": "nope"})
-    assert r.status_code == 422 and "name" in r.json()["detail"]
+    assert r.status_code == 404 and "name" in r.json()["detail"]
     r = post(client, "scenario", {})
     assert r.status_code == 422 and "exactly one" in r.json()["detail"]
     r = post(client, "scenario", {"scenario": {"targets": [[0, 0, 0.3]], "bha": {"bent": 5}}})

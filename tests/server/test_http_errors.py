@@ -42,7 +42,7 @@ def test_422_and_400_are_documented_and_match(api):
 
 def test_refused_action_matches_the_schema(api):
     c, spec = api
-    r = c.post("/api/actions/resume", content=b"", headers=JSON)  # the run is not paused
+    r = c.post("/api/actions/resume", json={})  # the run is not paused
     assert r.status_code == 409
     _conforms(r.json(), _error_schema(spec, "/api/actions/resume", "post", 409))
 
