@@ -238,8 +238,9 @@ class RigLink:
         )
 
     # Source protocol ----------------------------------------------------------
-    def reset(self, seed: int | None = None, wait_s: float = 10.0) -> Measurement:
-        """The newest sample; waits up to `wait_s` for the first one (start-up only)."""
+    def wait_first_sample(self, wait_s: float = 10.0) -> None:
+        """Start the link if needed and wait up to `wait_s` for its first sample (start-up only);
+        LinkError if none came."""
         if self._thread is None:
             self.start()
         if not self._first.wait(wait_s):
@@ -247,6 +248,10 @@ class RigLink:
                 f"{self.url}: no sample from the rig within {wait_s:.0f} s"
                 + (f" ({self.last_error})" if self.last_error else "")
             )
+
+    def reset(self, seed: int | None = None, wait_s: float = 10.0) -> Measurement:
+        """The newest sample; waits up to `wait_s` for the first one (start-up only)."""
+        self.wait_first_sample(wait_s)
         self.poll()
         m = self.latest()
         assert m is not None

@@ -1,0 +1,86 @@
+"""The twin on a connected rig's clock: a Source that turns a link's samples into twin ticks.
+
+The twin steps at the scenario's dt (0.1 s); a rig sends at its own rate. `MirrorSource` holds
+the rig's samples and, for each tick whose time the rig's clock has passed, gives the twin the
+newest sample at or before that tick (sample and hold), stamped with the tick's time. So the
+twin's EKF, supervisor and guidance run exactly as in simulation whatever the rig's rate, and a
+rig that stops sending simply stops the ticks (the link's status says stale, then lost).
+`ticks_due()` tells the session how many steps it may take now; `step()` never waits.
+
+Commands go to the link (set-points, only with control enabled); rig-floor actions that need a
+simulated rig are refused with the link's reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import deque
+
+from server.riglink.link import LinkError, RigLink
+from sim_core.plant import Command
+from sim_core.sensors import Measurement
+
+
+class MirrorSource:
+    """A Source for Twin(…, source=MirrorSource(link, dt)); see the module docstring."""
+
+    def __init__(self, link: RigLink, dt_s: float, first_sample_wait_s: float = 10.0):
+        self.link = link
+        self.dt = dt_s
+        self.wait_s = first_sample_wait_s
+        self.pending: deque[Measurement] = deque()
+        self.held: Measurement | None = None
+        self.tick_t = 0.0  # time of the tick the twin takes next
+        self.samples_used = 0
+
+    def _pull(self) -> None:
+        self.pending.extend(self.link.poll())
+
+    def _latest_t(self) -> float:
+        return self.pending[-1].t_s if self.pending else (self.held.t_s if self.held else -1.0)
+
+    def ticks_due(self) -> int:
+        """Twin ticks whose time the rig's clock has reached (never waits)."""
+        self._pull()
+        latest = self._latest_t()
+        n = 0
+        t = self.tick_t
+        while t <= latest + 1e-9:
+            n += 1
+            t += self.dt
+        return n
+
+    def _at(self, t: float) -> Measurement:
+        while self.pending and self.pending[0].t_s <= t + 1e-9:
+            self.held = self.pending.popleft()
+            self.samples_used += 1
+        if self.held is None:
+            raise LinkError(f"{self.link.url}: no sample from the rig yet")
+        return dataclasses.replace(self.held, t_s=t)
+
+    def reset(self, seed: int | None = None) -> Measurement:
+        """The first tick: waits (start-up only) for the rig's first sample."""
+        self.link.wait_first_sample(self.wait_s)
+        self._pull()
+        self.tick_t = self.pending[0].t_s
+        m = self._at(self.tick_t)
+        self.tick_t += self.dt
+        return m
+
+    def step(self, command: Command) -> Measurement:
+        """The next tick's sample; the command goes to the rig only with control enabled."""
+        if self.link.control:
+            self.link.command(command)
+        self._pull()
+        m = self._at(self.tick_t)
+        self.tick_t += self.dt
+        return m
+
+    def truth(self) -> None:
+        return None
+
+    def jam(self) -> None:
+        self.link.jam()  # refused, with the reason
+
+    def set_params(self, params) -> None:
+        """The rig's BHA is what it is; the twin keeps its own model parameters."""

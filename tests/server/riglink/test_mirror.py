@@ -1,0 +1,67 @@
+"""MirrorSource: the twin's ticks on the rig's clock, sample and hold, never waiting."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+from server.riglink.link import RefusedAction
+from server.riglink.mirror import MirrorSource
+from sim_core.plant import Command
+from sim_core.sensors import Measurement
+
+
+class FakeLink:
+    url = "test://rig"
+    control = False
+
+    def __init__(self):
+        self.q: list[Measurement] = []
+        self.lock = threading.Lock()
+        self.commands = []
+
+    def send(self, t: float, wob: float) -> None:
+        m = Measurement(t, 0.0, 0.0, 0.0, 0.0, 0.0, wob, 0.0, 0.0, 0.0)
+        with self.lock:
+            self.q.append(m)
+
+    def poll(self):
+        with self.lock:
+            out, self.q = self.q, []
+        return out
+
+    def wait_first_sample(self, wait_s):
+        assert self.q
+
+    def jam(self):
+        raise RefusedAction("jam: not on a connected rig")
+
+
+def test_ticks_follow_the_rig_clock_with_sample_and_hold():
+    link = FakeLink()
+    for k in range(5):  # a 5 Hz rig: samples at 0, 0.2, …, 0.8 s
+        link.send(0.2 * k, wob=float(k))
+    src = MirrorSource(link, dt_s=0.1)
+    m = src.reset()
+    assert m.t_s == 0.0 and m.wob_n == 0.0
+    assert src.ticks_due() == 8  # ticks at 0.1 … 0.8
+    got = [src.step(Command()) for _ in range(8)]
+    assert [round(g.t_s, 6) for g in got] == [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]
+    assert [g.wob_n for g in got] == [0.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0, 4.0]
+    assert src.ticks_due() == 0  # the rig has not reached 0.9 s: the session does not step
+    link.send(1.05, wob=9.0)
+    assert src.ticks_due() == 2
+    assert src.truth() is None
+    with pytest.raises(RefusedAction):
+        src.jam()
+
+
+def test_a_faster_rig_gives_the_newest_sample_each_tick():
+    link = FakeLink()
+    for k in range(11):  # 50 Hz
+        link.send(0.02 * k, wob=float(k))
+    src = MirrorSource(link, dt_s=0.1)
+    src.reset()
+    assert src.ticks_due() == 2
+    assert [src.step(Command()).wob_n for _ in range(2)] == [5.0, 10.0]
