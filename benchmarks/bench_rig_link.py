@@ -2,10 +2,11 @@
 
     python benchmarks/bench_rig_link.py [--seconds 20] [--speed 1] [--protocols opcua wits0 json]
 
-For each protocol the emulator runs in a child process at real time × `--speed` (×1 = 10 Hz);
-the link runs in this process. Latency = the wall clock when the link accepted a sample minus the
-sample's rig time (at ×1 the rig clock is the emulator's wall clock when it sent the sample; both
-processes read the same machine clock). CPU = process CPU time over wall time, for this process
+For each protocol the emulator runs in a child process at real time × `--speed` (×1 = 10 Hz,
+×10 = 100 Hz); the link runs in this process. Latency = the wall clock when the link accepted a
+sample minus the wall clock when the emulator sent it: the rig clock runs at × speed from the
+emulator's start (read from its truth log), so a sample stamped `utc` left at
+`start + (utc − start)/speed`; both processes read the same machine clock. CPU = process CPU time over wall time, for this process
 (the link's I/O thread; the main thread sleeps) and for the emulator (its twin, encoding and
 server). Figures are from a shared machine: read them as orders of magnitude.
 """
@@ -13,8 +14,10 @@ server). Figures are from a shared machine: read them as orders of magnitude.
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -41,15 +44,18 @@ def _pct(xs: list[float], q: float) -> float:
 
 def bench(protocol: str, seconds: float, speed: float) -> dict:
     sc = load_scenario(ROOT / "scenarios" / "s3-competition-noisy.yaml")
-    lat: list[float] = []
-    with EmulatorProcess(protocol, "--speed", f"{speed:g}") as emu:
+    rx: list[tuple[float, float]] = []  # (wall when accepted, rig time)
+    log = Path(tempfile.mkdtemp()) / "truth.jsonl"
+    with EmulatorProcess(protocol, "--speed", f"{speed:g}", truth_log=log) as emu:
         link = open_link(emu.url, sc)
-        link.listeners.append(lambda m: lat.append(time.time() - m.utc_s))
+        link.listeners.append(lambda m: rx.append((time.time(), m.utc_s)))
         link.start(wait_s=20)
         try:
-            link.reset(wait_s=20)
+            link.reset(wait_s=30)
+            first = json.loads(log.read_text().splitlines()[0])
+            start = first["utc_s"] - first["t_s"]
             time.sleep(1.0)  # settle
-            lat.clear()
+            rx.clear()
             c0, e0, w0 = time.process_time(), _proc_cpu_s(emu.proc.pid), time.monotonic()
             time.sleep(seconds)
             c1, e1, w1 = time.process_time(), _proc_cpu_s(emu.proc.pid), time.monotonic()
@@ -57,7 +63,7 @@ def bench(protocol: str, seconds: float, speed: float) -> dict:
         finally:
             link.stop()
     wall = w1 - w0
-    ms = [1000.0 * x for x in lat]
+    ms = [1000.0 * (t_rx - (start + (utc - start) / speed)) for t_rx, utc in rx]
     return {
         "protocol": protocol,
         "samples": len(ms),

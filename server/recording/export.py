@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from server.recording.store import Recording
-from sim_core.frames import tool_faces
+from server.riglink.mapping import tool_faces
 from sim_core.units import from_si
 
 COLUMNS = (

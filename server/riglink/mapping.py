@@ -12,9 +12,9 @@ sim_core.units):
 | `td_angle_rad` | SurfaceRPM | integrated over time |
 | `td_torque_nm` | SurfaceTorque | kN·m → N·m |
 | `wob_n` | WOB | kN → N |
-| `imu_phi, imu_theta, imu_psi` (body in {Ic}) | Inclination, Azimuth, ToolFace / MagneticToolFace | `frames.attitude_from_tool_face`: θ, ψ from the tool axis, φ from the bend's tool face (magnetic below `magnetic_below_inc_rad`, gravity above), unwrapped next to the roll the top drive predicts |
+| `imu_phi, imu_theta, imu_psi` (body in {Ic}) | Inclination, Azimuth, ToolFace / MagneticToolFace | `attitude_from_tool_face`: θ, ψ from the tool axis, φ from the bend's tool face (magnetic below `magnetic_below_inc_rad`, gravity above), unwrapped next to the roll the top drive predicts |
 
-The emulator goes the other way (`SignalEncoder`, with `frames.tool_faces`): BitDepth from the
+The emulator goes the other way (`SignalEncoder`, with `tool_faces`): BitDepth from the
 encoder less the compression, HoleDepth the deepest bit so far, InstantaneousROP the hole
 depth's rate over the last second, HookLoad = string weight − WOB. A link's samples are
 `RigMeasurement`s: the Measurement plus the sample's rig time (`utc_s`) and every rig value (`rig`,
@@ -28,11 +28,20 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from server.riglink.signals import REQUIRED, SIGNALS, canonical_unit
-from sim_core.frames import attitude_from_tool_face, tool_faces
+from sim_core.frames import (
+    inclination_azimuth,
+    inertial_to_control,
+    roll_for_bend_direction,
+    rot_i_body,
+    tangent_from_inclination_azimuth,
+    unwrap_near,
+)
+from sim_core.guidance import bend_direction_from_tool_face, tool_face_gravity, tool_face_magnetic
 from sim_core.sensors import Measurement
 from sim_core.units import RPM_TO_RAD_S, TO_SI, same_dimension
 
@@ -146,6 +155,38 @@ def unit_factor(unit: str) -> float:
     if u not in TO_SI:
         raise MappingError(f"unknown unit '{unit}' (known: {', '.join(sorted(TO_SI))})")
     return TO_SI[u]
+
+
+BEND_BODY = np.array([0.0, 0.0, -1.0])  # the bend's direction in the body frame at roll 0
+
+
+def tool_faces(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Body attitude in {Ic} → what a directional tool reports: (inclination, azimuth, gravity
+    tool face, magnetic tool face) of its axis and bend, rad (sim_core.guidance's definitions;
+    a tool face is nan where undefined, e.g. the gravity tool face of a vertical axis)."""
+    r = rot_i_body(phi, theta, psi)
+    t_i, bend_i = r[:, 0], r @ BEND_BODY
+    inc, az = inclination_azimuth(t_i)
+    return inc, az, tool_face_gravity(t_i, bend_i), tool_face_magnetic(bend_i)
+
+
+def attitude_from_tool_face(
+    inc: float, az: float, tool_face: float, kind: str = "gravity", phi_near: float = 0.0
+) -> tuple[float, float, float]:
+    """The inverse of `tool_faces`: (inclination, azimuth, tool face of `kind` "gravity" or
+    "magnetic") → body (φ, θ, ψ) in {Ic}, rad, φ on the turn nearest `phi_near`. ValueError where
+    that tool face is undefined."""
+    t_i = tangent_from_inclination_azimuth(inc, az)
+    t_c = inertial_to_control(t_i)
+    theta = -math.asin(max(-1.0, min(1.0, float(t_c[2]))))
+    psi = math.atan2(float(t_c[1]), float(t_c[0]))
+    bend_i = bend_direction_from_tool_face(t_i, tool_face, kind)
+    if not np.all(np.isfinite(bend_i)):
+        raise ValueError(f"{kind} tool face is undefined at inclination {inc:.3g} rad")
+    phi = roll_for_bend_direction(theta, psi, inertial_to_control(bend_i))
+    if not math.isfinite(phi):
+        raise ValueError(f"{kind} tool face gives no bend direction")
+    return unwrap_near(phi, phi_near), theta, psi
 
 
 class SampleConverter:

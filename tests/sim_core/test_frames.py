@@ -76,32 +76,3 @@ def test_roll_for_bend_direction_inverts_the_bend(theta, psi, phi):
     r0 = rot_ic_body(0.0, theta, psi)
     bend_c = r0 @ np.array([0.0, math.sin(phi), -math.cos(phi)])
     assert abs(wrap_to_pi(roll_for_bend_direction(theta, psi, bend_c) - phi)) < 1e-9
-
-
-@settings(max_examples=200)
-@given(ang, st.floats(-1.2, 1.2), ang, st.sampled_from(["gravity", "magnetic"]))
-def test_tool_face_round_trip(phi, theta, psi, kind):
-    from sim_core.frames import attitude_from_tool_face, tool_faces
-
-    inc, az, gtf, mtf = tool_faces(phi, theta, psi)
-    face = gtf if kind == "gravity" else mtf
-    if not math.isfinite(face) or inc < 1e-6:
-        return
-    p2, t2, s2 = attitude_from_tool_face(inc, az, face, kind, phi_near=phi)
-    np.testing.assert_allclose(rot_ic_body(p2, t2, s2), rot_ic_body(phi, theta, psi), atol=1e-9)
-    assert abs(p2 - phi) < math.pi
-
-
-def test_tool_faces_near_vertical_follow_the_roll():
-    from sim_core.frames import tool_faces
-
-    # vertical: no high side; the magnetic tool face is the roll (bend north at φ = 0)
-    inc, az, gtf, mtf = tool_faces(0.7, 0.0, 0.0)
-    assert inc == 0.0 and math.isnan(gtf) and math.isclose(mtf, 0.7)
-    # θ > 0 tilts the axis north; φ = 0 bends it north too, i.e. on the high side: gtf = 0
-    inc, az, gtf, mtf = tool_faces(0.0, 0.2, 0.0)
-    assert math.isclose(inc, 0.2) and math.isclose(az, 0.0, abs_tol=1e-12)
-    assert math.isclose(gtf, 0.0, abs_tol=1e-9) and math.isclose(mtf, 0.0, abs_tol=1e-9)
-    # φ = π/2 bends it east: right of the high side, gtf = 90°
-    inc, az, gtf, mtf = tool_faces(math.pi / 2, 0.2, 0.0)
-    assert math.isclose(gtf, math.pi / 2, abs_tol=1e-9)

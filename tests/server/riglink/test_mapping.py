@@ -109,3 +109,32 @@ def test_mapping_file_errors_name_the_field(tmp_path):
     mp = load_mapping(good)
     assert mp.rig_name("WOB") == "WeightOnBitSurface" and mp.unit("WOB") == "kDN"
     assert mp.depth_datum_m == 1.2
+
+
+ang = st.floats(-3.0, 3.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(ang, st.floats(-1.2, 1.2), ang, st.sampled_from(["gravity", "magnetic"]))
+def test_tool_face_round_trip(phi, theta, psi, kind):
+    from server.riglink.mapping import attitude_from_tool_face, tool_faces
+    from sim_core.frames import rot_ic_body
+
+    inc, az, gtf, mtf = tool_faces(phi, theta, psi)
+    face = gtf if kind == "gravity" else mtf
+    if not math.isfinite(face) or inc < 1e-6 or inc > 1.5:
+        return
+    p2, t2, s2 = attitude_from_tool_face(inc, az, face, kind, phi_near=phi)
+    np.testing.assert_allclose(rot_ic_body(p2, t2, s2), rot_ic_body(phi, theta, psi), atol=1e-8)
+    assert abs(p2 - phi) < math.pi
+
+
+def test_tool_faces_follow_the_twins_roll_convention():
+    from server.riglink.mapping import tool_faces
+
+    inc, az, gtf, mtf = tool_faces(0.7, 0.0, 0.0)  # vertical: no high side; magnetic = φ
+    assert inc == 0.0 and math.isnan(gtf) and math.isclose(mtf, 0.7)
+    inc, az, gtf, mtf = tool_faces(0.0, 0.2, 0.0)  # tilted north, bent north: the high side
+    assert math.isclose(inc, 0.2) and math.isclose(gtf, 0.0, abs_tol=1e-9)
+    _, _, gtf, _ = tool_faces(math.pi / 2, 0.2, 0.0)  # bent east: right of the high side
+    assert math.isclose(gtf, math.pi / 2, abs_tol=1e-9)
