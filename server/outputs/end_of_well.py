@@ -22,9 +22,9 @@ from matplotlib.figure import Figure
 
 from server.outputs.plots import plot_drilling, plot_path
 from sim_core.deliverables import survey_stations
+from sim_core.record import RunResult
 from sim_core.survey import survey_table
 from sim_core.survey_mode import SurveyRecord
-from sim_core.twin import RunResult
 
 
 # ----------------------------------------------------------------------------- the report
@@ -53,7 +53,7 @@ def _path_plots(result: RunResult, plot_dir: Path | None = None) -> list[str]:
     buf = io.BytesIO()
     plot_path(result, buf, targets)
     out = [_img(base64.b64encode(buf.getvalue()).decode("ascii"), "well path: 3-D, plan, section")]
-    if result.rows:
+    if result.frames:
         buf = io.BytesIO()
         plot_drilling(result, buf)
         out.append(_img(base64.b64encode(buf.getvalue()).decode("ascii"), "drilling curves"))
