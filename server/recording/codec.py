@@ -2,7 +2,8 @@
 
 `dumps(obj)` writes a dataclass (a Frame, a Measurement, a guidance record, …) as JSON with small
 tags — `{"__dc__": "module:Class", …fields}`, `{"__nd__": [...], "dtype": "float64"}`,
-`{"__np__": "float64", "v": 1.5}`, `{"__enum__": "module:Class", "v": …}` — and floats written
+`{"__np__": "float64", "v": 1.5}`, `{"__enum__": "module:Class", "v": …}`, a pydantic model
+(a Scenario) as `{"__pyd__": "module:Class", "v": its JSON dump}` — and floats written
 with Python's repr (NaN and ±Infinity as JSON5-style literals), so `loads(dumps(x))` equals `x`
 value for value and type for type. Only dataclasses and enums of this project's packages are
 built back (a recording from elsewhere cannot make `loads` construct anything else).
@@ -17,11 +18,17 @@ import json
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 ALLOWED_PACKAGES = ("sim_core", "server")
 
 
 def _enc(o: Any) -> Any:
+    if isinstance(o, BaseModel):
+        return {
+            "__pyd__": f"{type(o).__module__}:{type(o).__qualname__}",
+            "v": o.model_dump(mode="json"),
+        }
     if isinstance(o, enum.Enum):
         return {"__enum__": f"{type(o).__module__}:{type(o).__qualname__}", "v": _enc(o.value)}
     if dataclasses.is_dataclass(o) and not isinstance(o, type):
@@ -72,6 +79,11 @@ def _dec(o: Any) -> Any:
             if k not in init:
                 object.__setattr__(obj, k, v)
         return obj
+    if "__pyd__" in o:
+        cls = _cls(o["__pyd__"])
+        if not (isinstance(cls, type) and issubclass(cls, BaseModel)):
+            raise ValueError(f"{o['__pyd__']} is not a model")
+        return cls.model_validate(o["v"])
     if "__nd__" in o:
         return np.array(o["__nd__"], dtype=o["dtype"]).reshape(o["shape"])
     if "__np__" in o:

@@ -5,6 +5,9 @@
   for a connected rig, the start of the run plus the simulated time otherwise).
 - `<well>_logs.las`: LAS 2.0 (lasio), depth-indexed on a 1 mm grid of the hole's measured depth,
   each depth taking the Frame at which the hole first reached it.
+- `survey.csv` (the definitive survey, its header stating the error model) and `report.html`
+  (the end-of-well report), from the run rebuilt out of the recorded Frames (`sim_core.record`)
+  by the same writers as `drilltwin run`.
 Flow, standpipe pressure and hook load are not measured on the miniature rig and are not written.
 """
 
@@ -146,10 +149,18 @@ def export(rec: Recording, out: Path) -> list[Path]:
     p = out / "drilling_timeseries.csv"
     write_timeseries(rec, p)
     files.append(p)
-    well = str(rec.run.get("scenario") or rec.path.stem)
+    info = rec.info
+    well = info.name if info is not None else str(rec.run.get("scenario") or rec.path.stem)
     p = out / f"{_safe(well)}_logs.las"
     if write_las(rec, p, well):
         files.append(p)
+    if rec.info is not None:
+        from server.outputs.end_of_well import write_report
+        from server.outputs.survey_files import write_survey
+
+        result = rec.result()
+        files.append(write_survey(result, out / "survey.csv"))
+        files.append(write_report(result, out / "report.html"))
     return files
 
 

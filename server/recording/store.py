@@ -2,11 +2,12 @@
 
 Schema (version `SCHEMA_VERSION`, in `meta`):
 
-    meta(key TEXT PRIMARY KEY, value TEXT)          -- schema_version, created_utc, run (JSON)
+    meta(key TEXT PRIMARY KEY, value TEXT)  -- schema_version, created_utc_s, run (JSON), info
     frames(seq INTEGER PRIMARY KEY, t_s REAL, utc_s REAL, wall_utc_s REAL, data TEXT)
     samples(seq INTEGER PRIMARY KEY, source TEXT, t_s REAL, utc_s REAL, wall_utc_s REAL, data TEXT)
 
-`data` is the record as exact JSON (`codec.dumps`); `t_s` the twin's time, `utc_s` the run's clock
+`info` is the run's RunInfo (scenario, seed, targets, reference path, BHA, source) and `data`
+each record, both as exact JSON (`codec.dumps`); `t_s` the twin's time, `utc_s` the run's clock
 (the rig's for a connected rig, the start of the run plus t_s in simulation), `wall_utc_s` when
 it was written. The file is in WAL mode; the `Recorder` writes on its own thread and commits at
 least every `commit_every_s` (0.25 s), so a process killed with SIGKILL loses at most that much
@@ -50,6 +51,7 @@ class Recorder:
         path: str | Path,
         run: dict[str, Any] | None = None,
         *,
+        info: Any = None,
         start_utc_s: float | None = None,
         commit_every_s: float = 0.25,
     ):
@@ -69,6 +71,8 @@ class Recorder:
                 "created_utc_s": repr(self.start_utc_s),
                 "run": json.dumps(run or {}, default=str),
             }
+            if info is not None:
+                meta["info"] = dumps(info)
             con.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", meta.items())
         con.close()
         self._closed = threading.Event()
@@ -187,6 +191,21 @@ class Recording:
         self.start_utc_s = float(rows.get("created_utc_s", "nan"))
         self.meta = {k: v for k, v in rows.items() if k not in ("schema_version", "created_utc_s")}
         self.run = json.loads(self.meta.get("run", "{}"))
+
+    @property
+    def info(self) -> Any:
+        """The run's RunInfo, or None when the recording has none."""
+        text = self.meta.get("info")
+        return None if text is None else loads(text)
+
+    def result(self):
+        """The run rebuilt from its Frames (sim_core.record): summary, survey, paths."""
+        from sim_core.record import RunRecorder
+
+        info = self.info
+        if info is None:
+            raise RecordingError(f"{self.path}: the recording has no run information")
+        return RunRecorder(info).extend(self.frames()).result()
 
     def count(self, table: str = "frames") -> int:
         return self.con.execute(f"SELECT count(*) FROM {_table(table)}").fetchone()[0]

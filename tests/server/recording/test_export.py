@@ -11,6 +11,7 @@ import lasio
 import numpy as np
 import pytest
 
+from server.outputs.survey_files import read_survey_csv
 from server.recording.export import COLUMNS, iso_utc
 from server.recording.store import Recorder
 from sim_core.twin import Twin
@@ -20,9 +21,9 @@ from tests.conftest import ROOT, _load
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     path = tmp_path_factory.mktemp("rec") / "run.sqlite"
-    twin = Twin(_load("s3-competition-noisy"), seed=2)
-    with Recorder(path, {"scenario": "s3-competition-noisy"}, start_utc_s=1.8e9) as rec:
-        for _ in range(2500):  # through the pilot hole
+    twin = Twin(_load("s3-competition-surveys"), seed=2)
+    with Recorder(path, {"note": "test"}, info=twin.info, start_utc_s=1.8e9) as rec:
+        for _ in range(2500):  # through the pilot hole, surveys on the way
             rec.frame(twin.step())
     return path
 
@@ -54,13 +55,16 @@ def test_export_writes_files_csv_and_lasio_read(recording, tmp_path):
     assert float(rows[-1]["hole_depth_m"]) > 0.09  # the pilot hole
     wob = np.array([float(x["wob_kN"]) for x in rows])
     assert 0.0 < wob.max() < 0.1  # tens of newtons, in kN
-    las = lasio.read(tmp_path / "s3-competition-noisy_logs.las")
+    las = lasio.read(tmp_path / "s3-competition-surveys_logs.las")
     assert las.version["VERS"].value == 2.0
     d = las.index
     assert d[0] >= 0 and np.allclose(np.diff(d), 0.001) and d[-1] > 0.09
     assert {"WOB", "RPM", "TORQ", "ROP", "INC", "AZI", "BDEP", "TIME"} <= set(las.keys())
     assert las.curves["WOB"].unit == "kN"
     assert np.all(np.diff(las["TIME"]) >= 0)  # the hole deepens with time
+    header, stations = read_survey_csv(tmp_path / "survey.csv")
+    assert len(stations) >= 2 and any("error" in k.lower() for k in header)
+    assert "<html" in (tmp_path / "report.html").read_text()[:500].lower()
 
 
 def test_iso_utc_to_the_millisecond():

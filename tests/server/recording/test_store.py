@@ -58,6 +58,12 @@ def test_codec_gives_back_every_frame_exactly(frames):
     assert same(loads(dumps(m)), m)
 
 
+def test_codec_gives_back_the_run_information(frames):
+    _, twin = frames
+    assert same(loads(dumps(twin.info)), twin.info)
+    assert loads(dumps(twin.info)).scenario == twin.info.scenario
+
+
 def test_codec_builds_only_project_classes():
     with pytest.raises(ValueError, match="outside this project"):
         loads('{"__dc__": "subprocess:Popen", "args": ["true"]}')
