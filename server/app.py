@@ -68,6 +68,8 @@ class Settings:
     loop: bool = False
     autostart: bool = True
     feed_hz: float = 20.0
+    link: object = None  # a started rig link (mirror mode), see server.riglink
+    record_dir: str | None = None  # record each run there (SQLite)
 
 
 def default_scenario() -> Scenario:
@@ -118,6 +120,8 @@ def create_app(settings: Settings) -> FastAPI:
         loop=settings.loop,
         feed_hz=settings.feed_hz,
         autostart=settings.autostart,
+        link=settings.link,
+        record_dir=settings.record_dir,
     )
 
     @contextlib.asynccontextmanager
@@ -144,6 +148,8 @@ def create_app(settings: Settings) -> FastAPI:
             session.hub.bind(None)
             if not session.stop():
                 log.warning("the session thread did not stop in time")
+            if settings.link is not None:
+                settings.link.stop()
             if viser_server is not None:
                 viser_server.stop()
 
@@ -477,6 +483,22 @@ def _port_free(host: str, port: int) -> bool:
     return True
 
 
+def _start_link(args, sc: Scenario):
+    """Open and start the rig link of `--rig`; MappingError / ValueError name what is wrong."""
+    from server.riglink.connect import open_link
+    from server.riglink.mapping import load_mapping
+
+    link = open_link(args.rig, sc, load_mapping(args.rig_mapping), control=bool(args.control))
+    link.start(wait_s=15.0)
+    return link
+
+
+def _stop_then(link, code: int) -> int:
+    if link is not None:
+        link.stop()
+    return code
+
+
 def serve(args) -> int:
     """`drilltwin serve`: returns an exit code (2 for bad input, with one message)."""
 
@@ -491,8 +513,13 @@ def serve(args) -> int:
         p = getattr(args, name)
         if not 0 <= p <= 65535:
             return fail(f"--{name.replace('_', '-')}: {p} is not a port number")
+    link = None
     try:
         sc = load_scenario(args.scenario) if args.scenario else default_scenario()
+        if getattr(args, "rig", None):
+            link = _start_link(args, sc)
+        elif getattr(args, "control", False) or getattr(args, "rig_mapping", None):
+            return fail("--control and --rig-mapping go with --rig URL")
         app = create_app(
             Settings(
                 scenario=sc,
@@ -502,17 +529,24 @@ def serve(args) -> int:
                 speed=speed,
                 demo=bool(getattr(args, "demo", False)),
                 loop=bool(getattr(args, "loop", False)),
+                link=link,
+                record_dir=getattr(args, "record", None),
             )
         )
     except ScenarioError as exc:
-        return fail(str(exc))
-    except ValueError as exc:
-        return fail(str(exc))
+        return _stop_then(link, fail(str(exc)))
+    except (ValueError, RuntimeError) as exc:  # a bad rig URL, mapping, or no sample from it
+        return _stop_then(link, fail(str(exc)))
     if not _port_free(args.host, args.port):
-        return fail(f"--port: {args.host}:{args.port} is already in use")
+        return _stop_then(link, fail(f"--port: {args.host}:{args.port} is already in use"))
     where = Path(args.scenario).name if args.scenario else resources.DEFAULT_SCENARIO
+    head = (
+        f"drilltwin: MIRROR of {args.rig} ('{sc.name}', {where})"
+        if link is not None
+        else f"drilltwin: serving '{sc.name}' ({where}) at ×{speed:g}"
+    )
     print(
-        f"drilltwin: serving '{sc.name}' ({where}) at ×{speed:g}\n"
+        f"{head}\n"
         f"  rig-floor page  http://{args.host}:{args.port}/\n"
         f"  REST docs       http://{args.host}:{args.port}/docs\n"
         f"  3-D view        http://{args.host}:{args.viser_port}/ (next free port if busy)",

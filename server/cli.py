@@ -89,6 +89,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--loop", action="store_true", help="start the next run (next seed) when one finishes"
     )
+    s.add_argument(
+        "--rig",
+        metavar="URL",
+        help="mirror a connected rig: opc.tcp://…, wits0://host:port, serial:///dev/…, ws://…, udp://…",
+    )
+    s.add_argument("--rig-mapping", metavar="FILE", help="the rig's signal names and units (YAML)")
+    s.add_argument(
+        "--control", action="store_true", help="with --rig: write set-points (default read-only)"
+    )
+    s.add_argument("--record", metavar="DIR", help="record every run to DIR/<run>.sqlite")
     s.set_defaults(func=cmd_serve)
 
     from server.riglink.cli import add_parser as add_emulate_rig

@@ -26,6 +26,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from server.riglink.jsonlines import measurement_schema
+from server.riglink.status import LinkStatus
 from sim_core.guidance import TargetGuidance
 from sim_core.supervisor import DRILLING_MODES, END_MODES, HOISTING_MODES, Mode
 from sim_core.telemetry import Frame
@@ -245,6 +247,13 @@ class RunStatus(BaseModel):
     demo: bool = Field(description="demo switch: bent angle may change at any time")
     loop: bool = Field(description="start the next run (next seed) when one finishes")
     error: str | None = None
+    source: str = Field(
+        "simulation",
+        description="where the measurements come from: "
+        "'simulation', or 'rig <url>' when mirroring a connected rig",
+    )
+    mirror: LinkStatus | None = Field(None, description="the rig link's status (mirror mode)")
+    recording: str | None = Field(None, description="the SQLite file this run is recorded to")
 
 
 class LiveState(BaseModel):
@@ -330,4 +339,5 @@ def json_schemas() -> dict:
         "frame": FrameWire.model_json_schema(),
         "guidance": TargetGuidanceWire.model_json_schema(),
         "live_state": LiveState.model_json_schema(),
+        "measurement": measurement_schema(),
     }

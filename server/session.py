@@ -14,6 +14,15 @@ steps ticks while the debt covers one, within a CPU budget per iteration. What t
 cover is dropped, not carried: the run then goes slower than asked, `achieved_speed` says by how
 much and `behind` raises an alarm, but the feed and the GUI keep their rate.
 
+Mirror mode (`link=`): the twin runs on a connected rig's samples (`riglink.MirrorSource`), one
+tick per dt of the rig's clock, as many as the rig's samples cover (nothing when the rig is
+silent: the link's status raises the stale and lost alarms). Nothing simulated: no truth, the
+scenario's injected events are off, jam, bent-angle changes and speed are refused with the
+reason; targets, controller, path and scenario changes start a new run on the same rig.
+
+Recording (`record_dir=`): each run goes to its own SQLite file (`server.recording`) as its Frames
+arrive, with every sample the rig link accepted.
+
 The live feed: after each iteration that changed anything, the whole current state (LiveState)
 is serialised once and handed to the FeedHub, which copies it into every subscriber's bounded
 drop-oldest queue on the web server's event loop (a slow display never slows the simulation).
@@ -36,6 +45,7 @@ import traceback
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -75,6 +85,11 @@ def conflict(message: str) -> ActionResult:
 
 def invalid(message: str) -> ActionResult:
     return ActionResult(False, 422, message)
+
+
+def mirror_scenario(sc: Scenario) -> Scenario:
+    """The scenario a mirrored run uses: no injected events (nothing is simulated)."""
+    return sc if not sc.events else sc.model_copy(update={"events": []})
 
 
 def _clean(msg: str) -> str:
@@ -156,11 +171,21 @@ class Session:
         loop_hold_s: float = 3.0,
         step_budget: float = 0.75,
         runner: Twin | FramePlayer | None = None,
+        link=None,
+        record_dir: str | Path | None = None,
     ):
         """`runner`: what the session steps — by default a Twin of `scenario`; a FramePlayer
-        plays a recorded run through the same display."""
+        plays a recorded run through the same display. `link`: a started rig link (mirror mode);
+        `record_dir`: record each run there (see the module docstring)."""
         if not SPEED_MIN <= speed <= SPEED_MAX:
             raise ValueError(f"speed: {speed} is outside {SPEED_MIN:.0f} to {SPEED_MAX:.0f}")
+        self.link = link
+        self.mirror_source = None
+        self.record_dir = Path(record_dir) if record_dir is not None else None
+        self.recorder = None
+        if link is not None:
+            scenario = mirror_scenario(scenario)
+            speed = 1.0  # the rig's own clock
         self.sc = scenario
         self.speed = float(speed)
         self.demo = demo
@@ -171,7 +196,7 @@ class Session:
         self.hub = FeedHub()
         self.scene = None  # set by attach_scene; called from the session thread only
         self.scene_errors = 0
-        self.twin: Twin | FramePlayer = Twin(scenario) if runner is None else runner
+        self.twin: Twin | FramePlayer = self._make_runner(scenario) if runner is None else runner
         self.run_id = 0
         self.state = "running" if autostart else "idle"
         self.error: str | None = None
@@ -194,6 +219,7 @@ class Session:
             self._frames: list[Frame] = []
             self._times: list[float] = []
         self.record = RunRecorder(self.twin.info)
+        self._start_recording()
         self._alpha_rad = self.twin.info.bent_angle_rad
         self._safety_reason: str | None = None
         self._jam_pending = False
@@ -204,6 +230,39 @@ class Session:
         self.behind = False
         self._finished_at: float | None = None
         self._last_frame_wall = time.time()
+
+    def _make_runner(self, sc: Scenario, seed: int | None = None) -> Twin:
+        """A Twin of `sc`: on the simulated rig, or in mirror mode on the connected rig."""
+        if self.link is None:
+            return Twin(sc, seed=seed)
+        from server.riglink.mirror import MirrorSource
+
+        source = MirrorSource(self.link, sc.dt_s)
+        try:
+            twin = Twin(mirror_scenario(sc), source=source, seed=seed)
+        except BaseException:
+            source.close()
+            raise
+        return twin
+
+    def _start_recording(self) -> None:
+        """Close the last run's recording; open this run's (record_dir only)."""
+        if self.recorder is not None:
+            if self.link is not None:
+                with contextlib.suppress(ValueError):
+                    self.link.listeners.remove(self.recorder.sample)
+            self.recorder.close()
+            self.recorder = None
+        if self.record_dir is None:
+            return
+        from server.recording.store import Recorder
+
+        info = self.twin.info
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        path = self.record_dir / f"{info.name}-{stamp}-run{self.run_id}.sqlite"
+        self.recorder = Recorder(path, {"run_id": self.run_id, "source": info.source}, info=info)
+        if self.link is not None:
+            self.link.listeners.append(self.recorder.sample)
 
     def attach_scene(self, scene) -> None:
         """A 3-D scene with `new_run(info)`, `update(frames, record, status)` and
@@ -227,6 +286,8 @@ class Session:
             self._thread.join(timeout)
         alive = self._thread is not None and self._thread.is_alive()
         self._fail_pending()
+        if not alive and self.recorder is not None:
+            self.recorder.close()
         return not alive
 
     @property
@@ -275,7 +336,7 @@ class Session:
             sc = scenario
             if sc is None:
                 sc = scenario_from_dict(_deep_merge(self.sc.model_dump(), update or {}))
-            return sc, Twin(sc)
+            return sc, self._make_runner(sc)
         except ScenarioError as exc:
             return invalid(_clean(str(exc)))
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
@@ -297,7 +358,11 @@ class Session:
             now = time.perf_counter()
             dirty = self._drain()
             frames: list[Frame] = []
-            if self.state == "running":
+            if self.state == "running" and self.link is not None:
+                self._run_wall += now - last
+                self._debt = self._mirror_debt()
+                frames = self._advance(deadline=now + self.step_budget * period)
+            elif self.state == "running":
                 self._debt += (now - last) * self.speed
                 self._run_wall += now - last
                 frames = self._advance(deadline=now + self.step_budget * period)
@@ -314,6 +379,12 @@ class Session:
                 self._wake.wait(wait)
             self._wake.clear()
 
+    def _mirror_debt(self) -> float:
+        """Mirror mode: the simulated time the rig's samples cover beyond the twin's ticks."""
+        src = getattr(self.twin, "source", None)
+        due = src.ticks_due() if hasattr(src, "ticks_due") else 0
+        return due * self.twin.info.dt_s + 1e-9
+
     def _advance(self, deadline: float) -> list[Frame]:
         twin = self.twin
         dt = twin.info.dt_s
@@ -329,6 +400,8 @@ class Session:
             self.state = "error"
             self.error = f"{type(exc).__name__}: {exc}"
         if self._debt > dt:  # the budget ran out: drop the backlog, report the achieved speed
+            self._debt = 0.0
+        if self.link is not None:
             self._debt = 0.0
         if out:
             self._record(out)
@@ -350,6 +423,8 @@ class Session:
         self._alpha_rad = frames[-1].bent_angle_rad
         for f in frames:
             self.record.add(f)
+            if self.recorder is not None:
+                self.recorder.frame(f)
             for tr in f.transitions:
                 if tr.reason.startswith("safety:"):
                     self._safety_reason = tr.reason
@@ -388,7 +463,7 @@ class Session:
         if isinstance(self.twin, FramePlayer):
             self.twin.reset()
             return self.twin
-        return Twin(self.sc, seed=seed)
+        return self._make_runner(self.sc, seed)
 
     def _scene_call(self, name: str, *args) -> None:
         if self.scene is None:
@@ -445,6 +520,8 @@ class Session:
         return ok("resumed")
 
     def _do_speed(self, speed: float) -> ActionResult:
+        if self.link is not None:
+            return conflict("speed: the twin mirrors a connected rig and runs on the rig's clock")
         if not (isinstance(speed, (int, float)) and math.isfinite(speed)):
             return invalid("speed: must be a number")
         if not SPEED_MIN <= speed <= SPEED_MAX:
@@ -484,6 +561,11 @@ class Session:
         )
 
     def _do_bent_angle(self, bent_angle_deg: float) -> ActionResult:
+        if self.link is not None:
+            return conflict(
+                "bent angle: the twin mirrors a connected rig; the rig's bent sub is what it is "
+                "(load a scenario with that BHA)"
+            )
         avail = self.sc.bha.bent_angles_available_deg
         match = next((a for a in avail if abs(a - bent_angle_deg) < 1e-6), None)
         if match is None:
@@ -512,6 +594,10 @@ class Session:
         return ok(f"{what}: new run {self.run_id}" + ("" if start else " (idle: press start)"))
 
     def _do_new_twin(self, scenario: Scenario, twin: Twin, start: bool) -> None:
+        old_source = getattr(self.twin, "source", None)
+        if old_source is not None and old_source is not getattr(twin, "source", None):
+            with contextlib.suppress(Exception):
+                old_source.close()  # a mirror source stops hearing the rig
         self.sc = scenario
         self.twin = twin
         self.run_id += 1
@@ -564,6 +650,9 @@ class Session:
             "demo": self.demo,
             "loop": self.loop,
             "error": self.error,
+            "source": info.source,
+            "mirror": None if self.link is None else self.link.status().as_dict(),
+            "recording": None if self.recorder is None else str(self.recorder.path),
         }
 
     def _publish(self) -> None:
@@ -571,6 +660,22 @@ class Session:
         f = rec.last
         self._status = status = self._status_now()
         trans = rec.transitions[-RECENT_TRANSITIONS:]
+        alarm_list = alarm_rules.alarms(
+            f,
+            self.sc,
+            run_state=self.state,
+            safety_reason=self._safety_reason,
+            jam_pending=self._jam_pending,
+            behind=self.behind and self.link is None,
+            speed=self.speed,
+            achieved_speed=self.achieved_speed,
+            error=self.error,
+        )
+        if self.link is not None:
+            from server.riglink.mirror import mirror_alarms
+            from server.riglink.status import LinkStatus
+
+            alarm_list = mirror_alarms(LinkStatus(**status["mirror"])) + alarm_list
         state = {
             "schema_version": SCHEMA_VERSION,
             "seq": self.seq + 1,
@@ -580,17 +685,7 @@ class Session:
             "phase": "vertical" if f is None else f.phase,
             "reason": "the run has not started" if f is None else f.reason,
             "status": status,
-            "alarms": alarm_rules.alarms(
-                f,
-                self.sc,
-                run_state=self.state,
-                safety_reason=self._safety_reason,
-                jam_pending=self._jam_pending,
-                behind=self.behind,
-                speed=self.speed,
-                achieved_speed=self.achieved_speed,
-                error=self.error,
-            ),
+            "alarms": alarm_list,
             "tool_face": None if f is None else alarm_rules.tool_face(f),
             "guidance": [] if f is None else [guidance_to_wire(g) for g in f.guidance],
             "recent_transitions": [

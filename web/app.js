@@ -124,6 +124,13 @@ function render(st) {
   setText("run-state", s.state);
   setText("run-speed", `×${s.speed} (achieved ×${fmt(s.achieved_speed, 0)})`);
   setText("scenario", `${s.scenario} · seed ${s.seed} · ${s.controller} + ${s.path_method}`);
+  if (s.mirror) {  // mirroring a connected rig: which one, and its link's health
+    const m = s.mirror;
+    setText("run-state", `MIRROR ${m.url}`);
+    setText("run-speed", `${m.connected ? "connected" : "not connected"} · last sample `
+      + `${m.age_s === null ? "—" : fmt(m.age_s, 1) + " s ago"} · ${fmt(m.rate_hz, 1)}/s · `
+      + `${m.rejected} rejected · ${m.dropped} dropped`);
+  }
   if (f) {
     setText("wob", fmt(f.wob_n, 1));
     setText("rop", fmt(f.est_rop_m_s * 6000, 2));

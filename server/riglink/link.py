@@ -26,6 +26,7 @@ from server.riglink.mapping import MappingError, RigMapping, SampleConverter
 from server.riglink.signals import SIGNALS
 from server.riglink.status import LinkStatus, SampleGate
 from sim_core.plant import Command
+from sim_core.playback import ActionRefused
 from sim_core.sensors import Measurement
 
 log = logging.getLogger("drilltwin.riglink")
@@ -39,7 +40,7 @@ class LinkError(RuntimeError):
     """The link cannot start (no sample in time, a bad URL)."""
 
 
-class RefusedAction(RuntimeError):
+class RefusedAction(ActionRefused):
     """A rig-floor action that does not apply to a connected rig; the message says why."""
 
 

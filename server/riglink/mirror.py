@@ -13,7 +13,9 @@ simulated rig are refused with the link's reason.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import threading
 from collections import deque
 
 from server.riglink.link import LinkError, RigLink
@@ -32,9 +34,28 @@ class MirrorSource:
         self.held: Measurement | None = None
         self.tick_t = 0.0  # time of the tick the twin takes next
         self.samples_used = 0
+        self.name = f"rig {link.url}"  # the run's source (RunInfo.source)
+        # each MirrorSource hears every sample itself (a new run's twin may be built while the
+        # current one still runs); the newest sample so far starts it
+        latest = link.latest()
+        if latest is not None:
+            self.pending.append(latest)
+        self._first = threading.Event()
+        if latest is not None:
+            self._first.set()
+        link.listeners.append(self._hear)
+
+    def _hear(self, m: Measurement) -> None:  # on the link's I/O thread
+        self.pending.append(m)
+        self._first.set()
+
+    def close(self) -> None:
+        """Stop hearing the link (the run is over)."""
+        with contextlib.suppress(ValueError):
+            self.link.listeners.remove(self._hear)
 
     def _pull(self) -> None:
-        self.pending.extend(self.link.poll())
+        """Samples arrive through `_hear`; nothing to fetch."""
 
     def _latest_t(self) -> float:
         return self.pending[-1].t_s if self.pending else (self.held.t_s if self.held else -1.0)
@@ -60,9 +81,9 @@ class MirrorSource:
 
     def reset(self, seed: int | None = None) -> Measurement:
         """The first tick: waits (start-up only) for the rig's first sample."""
-        self.link.wait_first_sample(self.wait_s)
-        self._pull()
-        self.tick_t = self.pending[0].t_s
+        if not self._first.wait(self.wait_s):
+            self.link.wait_first_sample(0.0)  # raises LinkError with the link's last error
+        self.tick_t = self.pending[0].t_s if self.pending else self.held.t_s
         m = self._at(self.tick_t)
         self.tick_t += self.dt
         return m
@@ -84,3 +105,50 @@ class MirrorSource:
 
     def set_params(self, params) -> None:
         """The rig's BHA is what it is; the twin keeps its own model parameters."""
+
+
+def mirror_alarms(status) -> list[dict]:
+    """Rig-floor alarms from a link's status (LinkStatus): stale, lost, rejected and dropped."""
+    out = []
+    age = status.age_s
+    if status.lost:
+        out.append(
+            {
+                "level": "alarm",
+                "code": "rig_link_lost",
+                "message": f"rig link lost: no sample for {age:.0f} s ({status.url})",
+            }
+        )
+    elif status.stale:
+        what = "no sample yet" if age is None else f"no sample for {age:.1f} s"
+        out.append(
+            {
+                "level": "alarm",
+                "code": "rig_link_stale",
+                "message": f"rig link stale: {what} ({status.url})",
+            }
+        )
+    if status.rejected or status.dropped:
+        reasons = ", ".join(
+            f"{k} {v}"
+            for k, v in sorted(status.counts.items())
+            if k.split(":")[0]
+            in ("nan", "out_of_range", "missing", "unparsable", "duplicate", "time_backwards")
+        )
+        out.append(
+            {
+                "level": "warning",
+                "code": "rig_samples_bad",
+                "message": f"rig samples rejected {status.rejected}, dropped "
+                f"{status.dropped} ({reasons})",
+            }
+        )
+    if status.stuck:
+        out.append(
+            {
+                "level": "warning",
+                "code": "rig_signal_stuck",
+                "message": f"rig signal stuck: {', '.join(status.stuck)}",
+            }
+        )
+    return out

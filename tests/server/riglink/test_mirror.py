@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import threading
-
 import pytest
 
 from server.riglink.link import RefusedAction
@@ -17,22 +15,20 @@ class FakeLink:
     control = False
 
     def __init__(self):
-        self.q: list[Measurement] = []
-        self.lock = threading.Lock()
-        self.commands = []
+        self.listeners = []
+        self.last = None
 
     def send(self, t: float, wob: float) -> None:
         m = Measurement(t, 0.0, 0.0, 0.0, 0.0, 0.0, wob, 0.0, 0.0, 0.0)
-        with self.lock:
-            self.q.append(m)
+        self.last = m
+        for fn in self.listeners:
+            fn(m)
 
-    def poll(self):
-        with self.lock:
-            out, self.q = self.q, []
-        return out
+    def latest(self):
+        return self.last
 
     def wait_first_sample(self, wait_s):
-        assert self.q
+        raise AssertionError("not reached when a sample came")
 
     def jam(self):
         raise RefusedAction("jam: not on a connected rig")
@@ -40,9 +36,9 @@ class FakeLink:
 
 def test_ticks_follow_the_rig_clock_with_sample_and_hold():
     link = FakeLink()
+    src = MirrorSource(link, dt_s=0.1)
     for k in range(5):  # a 5 Hz rig: samples at 0, 0.2, …, 0.8 s
         link.send(0.2 * k, wob=float(k))
-    src = MirrorSource(link, dt_s=0.1)
     m = src.reset()
     assert m.t_s == 0.0 and m.wob_n == 0.0
     assert src.ticks_due() == 8  # ticks at 0.1 … 0.8
@@ -59,9 +55,22 @@ def test_ticks_follow_the_rig_clock_with_sample_and_hold():
 
 def test_a_faster_rig_gives_the_newest_sample_each_tick():
     link = FakeLink()
+    src = MirrorSource(link, dt_s=0.1)
     for k in range(11):  # 50 Hz
         link.send(0.02 * k, wob=float(k))
-    src = MirrorSource(link, dt_s=0.1)
     src.reset()
     assert src.ticks_due() == 2
     assert [src.step(Command()).wob_n for _ in range(2)] == [5.0, 10.0]
+
+
+def test_a_new_run_starts_from_the_newest_sample_and_the_old_one_stops_hearing():
+    link = FakeLink()
+    a = MirrorSource(link, dt_s=0.1)
+    link.send(0.0, wob=1.0)
+    link.send(0.1, wob=2.0)
+    b = MirrorSource(link, dt_s=0.1)  # built while a still runs
+    m = b.reset()
+    assert m.wob_n == 2.0 and m.t_s == 0.1
+    a.close()
+    link.send(0.2, wob=3.0)
+    assert len(link.listeners) == 1 and b.ticks_due() == 1
