@@ -84,10 +84,16 @@ class FrameReplay:
 
 
 class ReplaySource:
-    """A Source of the recorded samples (a rig's), or of the Frames' sensor readings."""
+    """A Source of the recorded samples (a rig's), or of the Frames' sensor readings.
 
-    def __init__(self, recording: Recording):
-        samples = [m for _, m in recording.samples()]
+    `use`: "samples" (the rig's samples as received; the Frames' readings when there are none)
+    or "frames" (each tick's reading as the twin saw it: a mirrored run replays tick for tick).
+    """
+
+    def __init__(self, recording: Recording, use: str = "samples"):
+        if use not in ("samples", "frames"):
+            raise ValueError(f"use: '{use}' is not 'samples' or 'frames'")
+        samples = [m for _, m in recording.samples()] if use == "samples" else []
         if not samples:
             samples = [
                 Measurement(t_s=f.t_s, **{k: getattr(f, k) for k in MEASURED})

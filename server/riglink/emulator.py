@@ -155,6 +155,7 @@ class RigEmulator:
     async def run(
         self, on_ready: Callable[[], None] | None = None, duration_s: float | None = None
     ):
+        first = self.twin.step()  # the first tick builds what the loop needs: before serving
         await self.pub.start()
         if on_ready is not None:
             on_ready()
@@ -165,7 +166,10 @@ class RigEmulator:
         n_sent = 0  # samples outside dropouts: the fault schedule's clock
         try:
             while not self.stop_event.is_set():
-                frame = self.twin.step() if not self.twin.done else self._idle_frame()
+                if first is not None:
+                    frame, first = first, None
+                else:
+                    frame = self.twin.step() if not self.twin.done else self._idle_frame()
                 due = wall0 + frame.t_s / self.speed
                 delay = due - time.monotonic()
                 if delay > 0:

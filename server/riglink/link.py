@@ -32,7 +32,7 @@ from sim_core.sensors import Measurement
 log = logging.getLogger("drilltwin.riglink")
 
 BACKOFF_START_S = 0.25
-BACKOFF_MAX_S = 4.0
+BACKOFF_MAX_S = 2.0
 QUEUE_CAP = 10_000
 
 
