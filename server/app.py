@@ -238,7 +238,9 @@ def create_app(settings: Settings) -> FastAPI:
     )
     def frames(
         since: Annotated[float, Query(description="simulated time, s; -1 for the start")] = -1.0,
-        limit: Annotated[int, Query(ge=1, le=5000)] = 1000,
+        limit: Annotated[
+            int, Query(ge=1, le=1000, description="frames per page (≤ 1000: a page stays ~2 MB)")
+        ] = 500,
         every: Annotated[int, Query(ge=1, le=1000, description="keep every n-th frame")] = 1,
     ) -> Response:
         run_id, chunk, next_since = session.frames_since(since, limit, every)
