@@ -32,6 +32,8 @@ from fastapi.staticfiles import StaticFiles
 
 from server import resources
 from server.outputs.end_of_well import end_of_well_html
+from server.planner.api import add_plan_routes
+from server.planner.jobs import PlanJobs
 from server.schema import (
     ActionReply,
     BentAngleBody,
@@ -68,6 +70,7 @@ class Settings:
     loop: bool = False
     autostart: bool = True
     feed_hz: float = 20.0
+    plan_workers: int | None = None  # worker processes of a plan job (default: cores − 1)
 
 
 def default_scenario() -> Scenario:
@@ -119,6 +122,7 @@ def create_app(settings: Settings) -> FastAPI:
         feed_hz=settings.feed_hz,
         autostart=settings.autostart,
     )
+    plan_jobs = PlanJobs(workers=settings.plan_workers)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -146,6 +150,7 @@ def create_app(settings: Settings) -> FastAPI:
                 log.warning("the session thread did not stop in time")
             if viser_server is not None:
                 viser_server.stop()
+            await asyncio.to_thread(plan_jobs.shutdown)
 
     app = FastAPI(
         title="drilltwin live service",
@@ -374,6 +379,8 @@ def create_app(settings: Settings) -> FastAPI:
         return await rebuild(f"scenario {sc.name}", scenario=sc)
 
     _add_deliverables(app, session)
+    add_plan_routes(app, plan_jobs)  # /api/plans: plan jobs in worker processes
+    app.state.plan_jobs = plan_jobs
 
     @app.api_route(
         "/api/{rest:path}", methods=["GET", "POST", "PUT", "DELETE"], include_in_schema=False

@@ -1,0 +1,115 @@
+"""REST for plans (`add_plan_routes`): start a plan job, read its progress and results, cancel
+it, fetch its files and the scenario of an option to load into the twin.
+
+    POST   /api/plans                  {targets | scenario, bent_angles, paths, controllers,
+                                        seeds, screen_seeds, top_k, noise, tolerance_m}
+    GET    /api/plans                  the jobs (id, status, progress)
+    GET    /api/plans/{id}             status and the plan so far (plan.json)
+    DELETE /api/plans/{id}             cancel (the partial plan stays)
+    GET    /api/plans/{id}/scenario    ?option=KEY (default: the recommended one): a scenario
+    GET    /api/plans/{id}/files/NAME  plan.csv, distributions.png, paths.png, recommended.yaml
+"""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Annotated
+
+from fastapi import FastAPI, Query
+from fastapi.responses import FileResponse, JSONResponse
+
+from server.planner.errors import PlanError
+from server.planner.files import DISTRIBUTIONS_PNG, PATHS_PNG, PLAN_CSV, RECOMMENDED
+from server.planner.jobs import PlanBusy, PlanJobs
+from server.planner.request import PlanRequest, parse_request
+from sim_core.planning.options import Option, option_scenario
+
+FILES = {
+    PLAN_CSV: "text/csv",
+    DISTRIBUTIONS_PNG: "image/png",
+    PATHS_PNG: "image/png",
+    RECOMMENDED: "application/yaml",
+}
+
+
+def _err(code: int, msg: str) -> JSONResponse:
+    return JSONResponse({"detail": msg}, status_code=code)
+
+
+def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
+    """The /api/plans endpoints on `app`, backed by `jobs`."""
+
+    def no_job(jid: str) -> JSONResponse:
+        return _err(404, f"id: no plan {jid!r}")
+
+    @app.post("/api/plans", tags=["plans"], status_code=202, summary="Start a plan job")
+    async def start_plan(body: PlanRequest) -> JSONResponse:
+        """Plan the options for a set of targets in worker processes (one plan at a time per
+        server; 409 while one runs; 422 names the field of a bad or too large request)."""
+        try:
+            job = await asyncio.to_thread(jobs.start, body.model_dump(mode="json"))
+        except PlanError as exc:
+            return _err(422, str(exc))
+        except PlanBusy as exc:
+            return _err(409, str(exc))
+        return JSONResponse(
+            {"id": job.id, "status": job.status, "total": job.settings.max_runs}, status_code=202
+        )
+
+    @app.get("/api/plans", tags=["plans"], summary="The plan jobs of this server")
+    def list_plans() -> dict:
+        return {"plans": [j.as_dict(with_plan=False) for j in jobs.list()]}
+
+    @app.get("/api/plans/{jid}", tags=["plans"], summary="A plan's status, progress and results")
+    def get_plan(jid: str) -> JSONResponse:
+        job = jobs.get(jid)
+        if job is None:
+            return no_job(jid)
+        return JSONResponse(job.as_dict())
+
+    @app.delete("/api/plans/{jid}", tags=["plans"], summary="Cancel a plan (partial plan stays)")
+    async def cancel_plan(jid: str) -> JSONResponse:
+        job = await asyncio.to_thread(jobs.cancel, jid)
+        if job is None:
+            return no_job(jid)
+        return JSONResponse(job.as_dict(with_plan=False))
+
+    @app.get("/api/plans/{jid}/scenario", tags=["plans"], summary="The scenario of an option")
+    def plan_scenario(
+        jid: str,
+        option: Annotated[str | None, Query(description="option key; default: recommended")] = None,
+    ) -> JSONResponse:
+        """The scenario that drills `option` (load it with POST /api/actions/scenario)."""
+        job = jobs.get(jid)
+        if job is None:
+            return no_job(jid)
+        plan = job.plan() or {}
+        if option is None:
+            rec = plan.get("recommended")
+            if not rec:
+                return _err(409, "option: the plan has no recommendation yet; name an option")
+            option = rec["option"]["key"]
+        s = job.settings
+        match = [o for o in s.options if o.key == option]
+        if not match:
+            have = ", ".join(o.key for o in s.options)
+            return _err(422, f"option: {option!r} is not an option of this plan (have: {have})")
+        o: Option = match[0]
+        sc = option_scenario(s.base, o, s.noise)
+        sc = sc.model_copy(update={"name": f"plan-{o.key}"})
+        return JSONResponse({"option": o.as_dict(), "scenario": sc.model_dump(mode="json")})
+
+    @app.get("/api/plans/{jid}/files/{name}", tags=["plans"], summary="A file of the plan")
+    def plan_file(jid: str, name: str):
+        job = jobs.get(jid)
+        if job is None:
+            return no_job(jid)
+        if name not in FILES:
+            return _err(404, f"name: no file {name!r} (have: {', '.join(FILES)})")
+        path = job.out / name
+        if not path.exists():
+            return _err(404, f"name: {name} is not written yet")
+        return FileResponse(path, media_type=FILES[name])
+
+
+__all__ = ["add_plan_routes", "parse_request"]
