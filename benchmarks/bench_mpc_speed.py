@@ -6,7 +6,9 @@ worse).
 
 For each setting, one full S3 noisy run (NMPC path, the scenario `s3-noisy-nmpc-nmpc`): per-step
 solve time median and p95 over the run's solves, the fallback count, the run's real-time factor
-(the whole loop: plant, EKF, supervisor, tracker and controller) and the score. The NMPC rows
+(the whole loop: plant, EKF, supervisor, tracker and controller) and the score; solve times
+both wall-clock (what the loop waits) and CPU time of the solving thread (what a busy shared
+machine inflates less). The NMPC rows
 are "before" (the sparse multiple-shooting QP by qrqp, ≤ 3 SQP iterations: the solver until
 this change) and "after" (the condensed QP by daqp, ≤ 3 iterations: the default now) measured in
 the same process, then the options: the condensed QP by qpOASES or qrqp, the real-time
@@ -42,12 +44,26 @@ def scenario(kind: str, mpc: dict):
 def run(kind: str, mpc: dict, seed: int) -> dict:
     from sim_core.twin import Twin
 
-    res = Twin(scenario(kind, mpc), seed=seed).run()
+    tw = Twin(scenario(kind, mpc), seed=seed)
+    cpu: list[float] = []
+    solve = tw.directional._solve
+
+    def timed_solve(data):  # CPU time of the solve: what the load of other processes leaves out
+        t0 = time.thread_time()
+        try:
+            return solve(data)
+        finally:
+            cpu.append(time.thread_time() - t0)
+
+    tw.directional._solve = timed_solve
+    res = tw.run()
     # every solve of the run (the controller's own statistics restart at each directional entry)
     t = np.array([r["solve_time_s"] for r in res.rows if r["solve_time_s"] > 0.0])
     return {
         "median_ms": 1e3 * float(np.median(t)),
         "p95_ms": 1e3 * float(np.percentile(t, 95)),
+        "cpu_median_ms": 1e3 * float(np.median(cpu)),
+        "cpu_p95_ms": 1e3 * float(np.percentile(cpu, 95)),
         "solves": len(t),
         **{k: res.summary[k] for k in ("score_actual", "fallbacks", "realtime_factor")},
     }
@@ -140,7 +156,7 @@ def main() -> None:
     print(
         f"S3 noisy + NMPC path, seed {a.seed}\n"
         f"{'controller':8s} {'N':>3s} {'setting':34s} {'median ms':>9s} {'p95 ms':>7s} "
-        f"{'fallbacks':>9s} {'RTF':>6s} {'score m':>8s}"
+        f"{'CPU med':>7s} {'CPU p95':>7s} {'fallbacks':>9s} {'RTF':>6s} {'score m':>8s}"
     )
     results = {}
     for kind, label, mpc in settings:
@@ -148,7 +164,8 @@ def main() -> None:
         results[(label, mpc["prediction_horizon"])] = r
         print(
             f"{kind:8s} {mpc['prediction_horizon']:3d} {label:34s} {r['median_ms']:9.2f} "
-            f"{r['p95_ms']:7.2f} {r['fallbacks']:9d} {r['realtime_factor']:6.0f} "
+            f"{r['p95_ms']:7.2f} {r['cpu_median_ms']:7.2f} {r['cpu_p95_ms']:7.2f} "
+            f"{r['fallbacks']:9d} {r['realtime_factor']:6.0f} "
             f"{r['score_actual']:8.4f}",
             flush=True,
         )
@@ -156,7 +173,8 @@ def main() -> None:
         b = results[("before: sparse QP, qrqp", n)]
         f = results[("after: condensed QP, daqp", n)]
         print(
-            f"N={n}: after/before median solve {f['median_ms'] / b['median_ms']:.2f}, "
+            f"N={n}: after/before median solve {f['median_ms'] / b['median_ms']:.2f} "
+            f"(CPU {f['cpu_median_ms'] / b['cpu_median_ms']:.2f}), "
             f"p95 {f['p95_ms'] / b['p95_ms']:.2f}, real-time factor "
             f"{f['realtime_factor'] / b['realtime_factor']:.2f}× (same run)"
         )
