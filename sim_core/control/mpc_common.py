@@ -57,7 +57,7 @@ from sim_core.control.directional_pid import DirectionalPID
 from sim_core.control.simple import SimpleOperations
 from sim_core.frames import bit_direction_ic, inertial_to_control, unwrap_near
 from sim_core.kernels import symbolic_params
-from sim_core.model import N_STATES, ModelParams, ParamStore
+from sim_core.model import N_STATES, ModelParams, ParamStore, as_store
 from sim_core.plant import Command
 from sim_core.units import RPM_TO_RAD_S
 
@@ -287,10 +287,10 @@ class PredictiveController:
 
     def __init__(self, sc: Scenario, store: ParamStore | ModelParams, simple: SimpleOperations):
         self.sc = sc
-        self.store = store if isinstance(store, ParamStore) else ParamStore(store)
+        self.store = as_store(store)
         self.cfg: MPCConfig = sc.controller.mpc
         self.simple = simple
-        self.inner = DirectionalPID(sc, self.store.params, simple)
+        self.inner = DirectionalPID(sc, self.store, simple)
         self.lo, self.hi = input_bounds(self.cfg, sc)
         self.c = min(self.cfg.control_horizon, self.cfg.prediction_horizon)
         self.n = self.cfg.prediction_horizon
@@ -300,15 +300,10 @@ class PredictiveController:
 
     @property
     def params(self) -> ModelParams:
-        """The model parameters now (the store's)."""
+        """The model parameters now (read from the twin's one store)."""
         return self.store.params
 
     # -- interface
-    def set_params(self, params: ModelParams) -> None:
-        """For a caller that holds no store: put `params` in this controller's store (no rebuild,
-        the solver reads them at the next solve)."""
-        self.store.set(params)
-        self.inner.set_params(params)
 
     def reset(self) -> None:
         self.inner.reset()
