@@ -28,7 +28,11 @@ def one(args: tuple[str, int]) -> tuple[str, int, float, float, bool]:
     from sim_core.twin import Twin
 
     name, seed = args
-    s = Twin(load_scenario(ROOT / "scenarios" / f"{name}.yaml"), seed=seed).run().summary
+    s = (
+        Twin(load_scenario(ROOT / "scenarios" / f"{name}.yaml"), seed=seed)
+        .run(headless=True)
+        .summary
+    )
     return name, seed, s["score_actual"], s["score_estimated"], s["finished"]
 
 

@@ -1,8 +1,9 @@
 """Speed of a full S3 run (PID + EKF, dt = 0.1 s): simulated seconds per wall second on one
 core, and the per-tick cost of each stage of the loop — before (the plant's pure path,
-`model.derivative` per tick) and after (the plant's compiled kernel, when numba is installed),
-side by side and measured in the same process, so the ratios compare like with like on a
-shared machine.
+`model.derivative` per tick, every Frame built), after (the plant's compiled kernel, when numba
+is installed) and after headless (`Twin.run(headless=True)`: no rig-floor guidance refresh, no
+Frames for ticks without events; the same summary), side by side and measured in the same
+process, so the ratios compare like with like on a shared machine.
 
     python benchmarks/bench_speed.py [--scenario scenarios/s3-competition-noisy.yaml] [--repeat 3]
 
@@ -20,9 +21,9 @@ from collections import defaultdict
 from contextlib import contextmanager
 from pathlib import Path
 
-import sim_core.twin as twin_mod
 from sim_core.config import load_scenario
 from sim_core.kernels import JIT_ENV, jit_available
+from sim_core.record import RunRecorder
 from sim_core.twin import Twin
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,46 +54,49 @@ def plant_path(fast: bool):
             os.environ[JIT_ENV] = old
 
 
-def whole_runs(sc, fast: bool, repeat: int) -> tuple[list[float], int, float, str]:
-    """Real-time factors of `repeat` whole runs (seeds 0…), ticks and simulated time of the last."""
+def whole_runs(sc, fast: bool, headless: bool, repeat: int) -> tuple[list[float], int, float, str]:
+    """Real-time factors of `repeat` whole runs (seeds 0…), ticks and simulated time of the last,
+    and the plant kernel that ran."""
     rates, ticks, sim_t, kernel = [], 0, 0.0, ""
     for k in range(repeat):
         with plant_path(fast):
             tw = Twin(sc, seed=k)
         kernel = tw.source.plant.kernel
         t0 = time.perf_counter()
-        res = tw.run()
+        tw.run(headless=headless)
         rates.append(tw.t / (time.perf_counter() - t0))
-        ticks, sim_t = len(res.rows), tw.t
+        ticks, sim_t = tw.tick, tw.t
     return rates, ticks, sim_t, kernel
 
 
-def stage_table(sc, fast: bool) -> tuple[dict[str, float], float]:
+def stage_table(sc, fast: bool, headless: bool) -> tuple[dict[str, float], float]:
     """Per-tick µs of each stage over one instrumented run (seed 0), and the instrumented total."""
     store: dict[str, int] = defaultdict(int)
     with plant_path(fast):
         tw = Twin(sc, seed=0)
     tw.source.step = timed(store, "source (plant + sensors)", tw.source.step)
+    tw.source.truth = timed(store, "source truth (snapshot)", tw.source.truth)
     tw.estimator.step = timed(store, "estimator (EKF)", tw.estimator.step)
+    tw.navigation.update = timed(store, "navigation (bit, hole direction)", tw.navigation.update)
+    tw.steering.demand = timed(store, "steering (reference, tool face)", tw.steering.demand)
     tw.supervisor.step = timed(store, "supervisor", tw.supervisor.step)
-    tw.tracker.update = timed(store, "reference tracker", tw.tracker.update)
     tw.simple.step = timed(store, "simple-operation PIDs", tw.simple.step)
     tw.directional.step = timed(store, "directional controller", tw.directional.step)
+    tw.rig_floor.update = timed(store, "rig-floor guidance", tw.rig_floor.update)
+    tw.rig_floor.passed = timed(store, "targets passed", tw.rig_floor.passed)
     tw._frame = timed(store, "frame assembly", tw._frame)
-    orig_sd, orig_g = twin_mod.steering_demand, twin_mod.guidance_for_targets
-    twin_mod.steering_demand = timed(store, "steering demand (arc to aim)", orig_sd)
-    twin_mod.guidance_for_targets = timed(store, "guidance (every 10 ticks)", orig_g)
+    record = RunRecorder(tw.info)
     n = 0
     t0 = time.perf_counter_ns()
-    try:
-        while not tw.done:
-            f = tw.step()
-            t1 = time.perf_counter_ns()
-            f.row()
-            store["recording (Frame.row)"] += time.perf_counter_ns() - t1
-            n += 1
-    finally:
-        twin_mod.steering_demand, twin_mod.guidance_for_targets = orig_sd, orig_g
+    while not tw.done:
+        f, fix = tw._tick(headless)
+        t1 = time.perf_counter_ns()
+        if f is None:
+            record.add_positions(fix.bit_i, fix.true_bit_i)
+        else:
+            record.add(f)
+        store["recording (RunRecorder)"] += time.perf_counter_ns() - t1
+        n += 1
     total = time.perf_counter_ns() - t0
     out = {k: v / n / 1e3 for k, v in store.items()}
     out["loop glue (rest)"] = (total - sum(store.values())) / n / 1e3
@@ -105,47 +109,51 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
-    paths = [("before", False)] + ([("after", True)] if jit_available() else [])
-    if len(paths) == 1:
-        print("numba is not installed (extra 'fast'): only the pure path can run")
+    # (label, compiled plant kernel, headless)
+    paths = [("before", False, False)]
+    if jit_available():
+        paths += [("after", True, False), ("after, headless", True, True)]
+    else:
+        print("numba is not installed (extra 'fast'): the plant's pure path only")
+        paths += [("headless", False, True)]
     if jit_available():
         with plant_path(True):
             Twin(sc, seed=0)  # compile (or load) the kernel before timing
     runs, tables = {}, {}
-    for label, fast in paths:  # interleaved per repeat would be fairer; alternate the order
-        runs[label] = whole_runs(sc, fast, args.repeat)
-    for label, fast in paths:
-        tables[label] = stage_table(sc, fast)
+    for label, fast, headless in paths:
+        runs[label] = whole_runs(sc, fast, headless, args.repeat)
+    for label, fast, headless in paths:
+        tables[label] = stage_table(sc, fast, headless)
     _, ticks, sim_t, _ = runs["before"]
     print(f"scenario {sc.name}: {ticks} ticks, {sim_t:.0f} s simulated (seeds 0–{args.repeat - 1})")
-    print(f"{'':34s}" + "".join(f"{label:>22s}" for label, _ in paths))
-    print(f"{'plant kernel':34s}" + "".join(f"{runs[label][3]:>22s}" for label, _ in paths))
-    med = {label: statistics.median(runs[label][0]) for label, _ in paths}
+    print(f"{'':34s}" + "".join(f"{label:>22s}" for label, *_ in paths))
+    print(f"{'plant kernel':34s}" + "".join(f"{runs[label][3]:>22s}" for label, *_ in paths))
+    med = {label: statistics.median(runs[label][0]) for label, *_ in paths}
     print(
         f"{'real-time factor (median)':34s}"
-        + "".join(f"{med[label]:>21.0f}×" for label, _ in paths)
+        + "".join(f"{med[label]:>21.0f}×" for label, *_ in paths)
     )
     print(
         f"{'  runs':34s}"
-        + "".join(f"{', '.join(f'{r:.0f}' for r in runs[label][0]):>22s}" for label, _ in paths)
+        + "".join(f"{', '.join(f'{r:.0f}' for r in runs[label][0]):>22s}" for label, *_ in paths)
     )
     print(
         f"{'cost per tick (µs, uninstrumented)':34s}"
-        + "".join(f"{1e6 * sim_t / med[label] / ticks:>22.1f}" for label, _ in paths)
+        + "".join(f"{1e6 * sim_t / med[label] / ticks:>22.1f}" for label, *_ in paths)
     )
     print("\nper-tick cost by stage (µs, one instrumented run, seed 0):")
     names = sorted(tables["before"][0], key=lambda k: -tables["before"][0][k])
     for name in names:
         print(
             f"  {name:<32}"
-            + "".join(f"{tables[label][0].get(name, 0.0):>22.1f}" for label, _ in paths)
+            + "".join(f"{tables[label][0].get(name, 0.0):>22.1f}" for label, *_ in paths)
         )
     print(
         f"  {'instrumented total':<32}"
-        + "".join(f"{tables[label][1]:>22.1f}" for label, _ in paths)
+        + "".join(f"{tables[label][1]:>22.1f}" for label, *_ in paths)
     )
-    if len(paths) == 2:
-        print(f"\nafter/before real-time factor: {med['after'] / med['before']:.2f}× (same run)")
+    for label, *_ in paths[1:]:
+        print(f"{label}/before real-time factor: {med[label] / med['before']:.2f}× (same run)")
 
 
 if __name__ == "__main__":

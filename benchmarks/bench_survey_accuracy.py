@@ -34,7 +34,7 @@ def run_one(args: tuple[float | None, bool, int]) -> dict:
     )
     sc = sc.model_copy(update={"operation": op})
     t0 = time.perf_counter()
-    s = Twin(sc, seed=seed).run().summary
+    s = Twin(sc, seed=seed).run(headless=True).summary
     s["wall"] = time.perf_counter() - t0
     return s
 

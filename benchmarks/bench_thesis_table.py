@@ -31,7 +31,7 @@ def one(args: tuple[str, str, int]) -> tuple[str, str, int, float, float, int, f
 
     ctrl, path, seed = args
     sc = load_scenario(ROOT / "scenarios" / f"s3-noisy-{ctrl}-{path}.yaml")
-    s = Twin(sc, seed=seed).run().summary
+    s = Twin(sc, seed=seed).run(headless=True).summary
     return (
         ctrl,
         path,

@@ -42,6 +42,7 @@ class RunInfo:
     bha_dls_rad_m: float  # 2α/(L1+L2) at the start
     sensor_offset_m: float  # survey sensor behind the bit, m
     source: str = "simulation"
+    plant_kernel: str | None = None  # the simulated plant's Euler step: "numba" or "python"
 
     @property
     def dt_s(self) -> float:
@@ -78,6 +79,13 @@ class RunRecorder:
             self.targets_passed.extend(frame.targets_passed)
         if frame.fallback:
             self.fallbacks += 1
+
+    def add_positions(self, est_pos_i: np.ndarray, true_pos_i: np.ndarray | None) -> None:
+        """A tick of a headless run whose Frame nobody reads: only the bit positions (the
+        scores' paths); the ticks with events come as whole Frames (`add`)."""
+        self._est.append(est_pos_i)
+        if true_pos_i is not None:
+            self._true.append(true_pos_i)
 
     def extend(self, frames) -> RunRecorder:
         for f in frames:
@@ -129,6 +137,7 @@ class RunRecorder:
         return {
             "scenario": sc.name,
             "source": info.source,
+            "plant_kernel": info.plant_kernel,
             "seed": info.seed,
             "controller": sc.controller.kind,
             "steering": sc.controller.steering,

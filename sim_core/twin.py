@@ -53,6 +53,8 @@ class Twin:
         path, params = build_reference(scenario, ModelParams.from_scenario(scenario))
         self.store = ParamStore(params)
         self.targets_i = np.asarray(scenario.targets, dtype=float)
+        self.source: Source = source or SimulatedRig(scenario, self.store)
+        plant = getattr(self.source, "plant", None)
         self.info = RunInfo(
             scenario=scenario,
             seed=self.seed,
@@ -62,8 +64,8 @@ class Twin:
             bha_dls_rad_m=params.dls_rad_m,
             sensor_offset_m=sensor_offset_m(scenario),
             source="simulation" if source is None else getattr(source, "name", "connected rig"),
+            plant_kernel=getattr(plant, "kernel", None),
         )
-        self.source: Source = source or SimulatedRig(scenario, self.store)
         op = scenario.operation
         self.estimator = EKFEstimator(
             scenario.estimator, self.store, scenario.dt_s, op.on_bottom_wob_n
@@ -137,6 +139,15 @@ class Twin:
     # ------------------------------------------------------------------ the tick
     def step(self) -> Frame:
         """One tick: estimate, supervise, reference, control, command; returns the Frame."""
+        frame, _ = self._tick(headless=False)
+        assert frame is not None
+        return frame
+
+    def _tick(self, headless: bool) -> tuple[Frame | None, Fix]:
+        """One tick; (its Frame, the bit's fix). Headless: no rig-floor guidance refresh, and a
+        Frame only for a tick with events (transitions, a survey booked, targets passed, a
+        fallback) or the last one — None otherwise (the run's scores need only the bit
+        positions of the fix, `RunRecorder.add_positions`)."""
         m, sup = self.meas, self.supervisor
         truth = self.source.truth()
         est = self.estimator.step(m)
@@ -145,16 +156,28 @@ class Twin:
         want = self.steering.demand(self.t, sup.phase, fix, est, self.rig_floor.next_target)
         mode = sup.step(self.t, m, est, want.orient_error(est))
         out, booked = self._control(mode, m, est, fix, want)
-        self.rig_floor.update(self.tick, est, fix, self.surveys.log)
-        frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
+        frame = None
+        if not headless:
+            self.rig_floor.update(self.tick, est, fix, self.surveys.log)
+        if (
+            not headless
+            or booked is not None
+            or passed
+            or out.fallback
+            or len(sup.transitions) != self._n_transitions
+        ):
+            frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
         self._fire_events(float((est if truth is None else truth).x[0]))
         self.meas = self.source.step(out.command)
         self.t = self.meas.t_s
         self.tick += 1
         if self.done:  # the Frame tells how the run stands after its tick
+            if frame is None:  # what it reads is as it was before the source stepped
+                frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
             frame.terminated, frame.truncated = self.terminated, self.truncated
-        self.last_frame = frame
-        return frame
+        if frame is not None:
+            self.last_frame = frame
+        return frame, fix
 
     def _control(
         self, mode: Mode, m: Measurement, est: Estimate, fix: Fix, want: Demand
@@ -265,17 +288,29 @@ class Twin:
                 self.directional.inject_failure(ev.duration_s or 10.0)
 
     # ------------------------------------------------------------------ whole run
-    def run(self, progress: Callable[[float, str], None] | None = None) -> RunResult:
-        """Drill the whole operation (or until max_sim_time_s); the recorder's result."""
+    def run(
+        self, progress: Callable[[float, str], None] | None = None, headless: bool = False
+    ) -> RunResult:
+        """Drill the whole operation (or until max_sim_time_s); the recorder's result.
+
+        `headless` (sweeps, nobody watching): the per-tick work nobody reads is skipped — the
+        rig-floor guidance refresh and the Frames of ticks without events — with the same
+        summary (tested); the result then holds only the Frames of ticks with events and the
+        last one, so `rows` is no time series.
+        """
         wall0 = time.perf_counter()
         record = RunRecorder(self.info)
         last_report = -1e9
         while not self.done:
-            f = self.step()
-            record.add(f)
-            if progress is not None and f.t_s - last_report >= 10.0:
-                last_report = f.t_s
-                progress(f.t_s, f.mode)
+            f, fix = self._tick(headless)
+            if f is None:
+                record.add_positions(fix.bit_i, fix.true_bit_i)
+            else:
+                record.add(f)
+            t, mode = (self.t, self.supervisor.mode.value) if f is None else (f.t_s, f.mode)
+            if progress is not None and t - last_report >= 10.0:
+                last_report = t
+                progress(t, mode)
         return record.result(time.perf_counter() - wall0)
 
 

@@ -109,3 +109,54 @@ def test_every_scenario_is_reproducible_from_its_seed(scenario):
         tw2 = Twin(sc)
         b = [_digest(tw2.step()) for _ in range(len(a))]
         assert a == b, f"{path.name} is not reproducible"
+
+
+WALL_CLOCK = ("wall_time_s", "realtime_factor")
+
+
+def _headless_pair(sc, seed):
+    full = Twin(sc, seed=seed).run()
+    fast = Twin(sc, seed=seed).run(headless=True)
+    return full, fast
+
+
+def _same_summary(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        if k not in WALL_CLOCK:
+            assert a[k] == b[k], k
+
+
+def test_headless_run_has_the_same_summary_with_surveys_and_a_jam():
+    from sim_core.config import scenario_from_dict
+
+    sc = scenario_from_dict(
+        {
+            "targets": [[0.0, 0.0, 0.2], [0.05, 0.04, 0.5], [0.15, 0.13, 0.8]],
+            "noise": {"acc_bias": 0.05, "acc_noise": 0.01, "w_omega": 1e-8, "w_pos": 1e-8},
+            "operation": {"survey_interval_m": 0.025},
+            "events": [{"action": "jam", "at_depth_m": 0.35}],
+        }
+    )
+    full, fast = _headless_pair(sc, seed=3)
+    s = full.summary
+    assert s["finished"] and s["survey"]["stations"] > 10 and s["safety_sequences"] >= 1
+    assert len(s["guidance_at_targets"]) == 3
+    _same_summary(s, fast.summary)
+    assert len(fast.frames) < len(full.frames) // 10  # only the ticks with events
+
+
+def test_headless_nmpc_run_with_fallbacks_has_the_same_summary():
+    from sim_core.config import scenario_from_dict
+
+    sc = scenario_from_dict(
+        {
+            "targets": [[0.0, 0.0, 0.2], [0.05, 0.04, 0.5], [0.15, 0.13, 0.8]],
+            "controller": {"kind": "nmpc"},
+            "operation": {"survey_interval_m": None},
+            "events": [{"action": "solver_failure", "at_depth_m": 0.3, "duration_s": 10.0}],
+        }
+    )
+    full, fast = _headless_pair(sc, seed=1)
+    assert full.summary["fallbacks"] >= 9
+    _same_summary(full.summary, fast.summary)
