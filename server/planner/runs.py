@@ -4,7 +4,8 @@ A task is a dict that pickles cheaply and means the same on any machine:
     {"kind": "run", "key": <run hash>, "option": <key>, "seed": s, "scenario": <scenario dict>}
     {"kind": "floor", "key": <hash>, "bent_angle_deg": a, "scenario": <scenario dict>}
 `run_task(task)` returns the record (JSON-ready). A run reads only the run's summary and its
-paths (`Twin(scenario, seed=s).run()`), never the twin's parts.
+paths (`Twin(scenario, seed=s).run(headless=True)`: the same summary without the per-tick
+work nobody reads), never the twin's parts.
 """
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ def run_task(task: dict) -> dict:
         res = floor_solve(sc, task["bent_angle_deg"])
         rec = res.as_dict() | {"path_i": thin_path(res.path_i)}
     else:
-        result = Twin(sc, seed=task["seed"]).run()
+        result = Twin(sc, seed=task["seed"]).run(headless=True)
         rec = run_record(result) | {"option": task["option"], "seed": task["seed"]}
     return rec | {"kind": task["kind"], "key": task["key"]}
 
