@@ -206,8 +206,9 @@ def test_start_pause_resume_conflicts(client):
 
 # ----------------------------------------------------------------------------- actions
 def test_jam_drilling_runs_the_safety_sequence_and_recovers(fresh):
-    _, c = fresh(speed=100.0)
+    _, c = fresh(speed=1.0)  # real time: drilling starts at 8.6 s, after the first request
     assert post(c, "jam").status_code == 409  # tagging rock: not drilling yet
+    assert post(c, "speed", {"speed": 100}).status_code == 200
     wait_for(
         lambda: state(c)["frame"]["on_bottom"] and state(c)["mode"] == "VERTICAL_DRILLING",
         what="vertical drilling",
