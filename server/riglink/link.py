@@ -26,12 +26,13 @@ from server.riglink.mapping import MappingError, RigMapping, SampleConverter
 from server.riglink.signals import SIGNALS
 from server.riglink.status import LinkStatus, SampleGate
 from sim_core.plant import Command
+from sim_core.playback import ActionRefused
 from sim_core.sensors import Measurement
 
 log = logging.getLogger("drilltwin.riglink")
 
 BACKOFF_START_S = 0.25
-BACKOFF_MAX_S = 4.0
+BACKOFF_MAX_S = 2.0
 QUEUE_CAP = 10_000
 
 
@@ -39,7 +40,7 @@ class LinkError(RuntimeError):
     """The link cannot start (no sample in time, a bad URL)."""
 
 
-class RefusedAction(RuntimeError):
+class RefusedAction(ActionRefused):
     """A rig-floor action that does not apply to a connected rig; the message says why."""
 
 
@@ -238,8 +239,9 @@ class RigLink:
         )
 
     # Source protocol ----------------------------------------------------------
-    def reset(self, seed: int | None = None, wait_s: float = 10.0) -> Measurement:
-        """The newest sample; waits up to `wait_s` for the first one (start-up only)."""
+    def wait_first_sample(self, wait_s: float = 10.0) -> None:
+        """Start the link if needed and wait up to `wait_s` for its first sample (start-up only);
+        LinkError if none came."""
         if self._thread is None:
             self.start()
         if not self._first.wait(wait_s):
@@ -247,6 +249,10 @@ class RigLink:
                 f"{self.url}: no sample from the rig within {wait_s:.0f} s"
                 + (f" ({self.last_error})" if self.last_error else "")
             )
+
+    def reset(self, seed: int | None = None, wait_s: float = 10.0) -> Measurement:
+        """The newest sample; waits up to `wait_s` for the first one (start-up only)."""
+        self.wait_first_sample(wait_s)
         self.poll()
         m = self.latest()
         assert m is not None
