@@ -206,12 +206,17 @@ def test_start_pause_resume_conflicts(client):
 
 # ----------------------------------------------------------------------------- actions
 def test_jam_drilling_runs_the_safety_sequence_and_recovers(fresh):
-    _, c = fresh(speed=100.0)
-    assert post(c, "jam").status_code == 409  # tagging rock: not drilling yet
-    wait_for(
-        lambda: state(c)["frame"]["on_bottom"] and state(c)["mode"] == "VERTICAL_DRILLING",
-        what="vertical drilling",
-    )
+    _, c = fresh(speed=100.0, autostart=False)
+    assert post(c, "jam").status_code == 409  # not started: not drilling
+    assert post(c, "start").status_code == 200
+
+    def drilling():
+        s = state(c)
+        return (
+            s["frame"] is not None and s["frame"]["on_bottom"] and s["mode"] == "VERTICAL_DRILLING"
+        )
+
+    wait_for(drilling, what="vertical drilling")
     wait_for(lambda: post(c, "jam").status_code == 200, what="jam accepted")
 
     def safety_seen():
