@@ -103,6 +103,47 @@ def stage_table(sc, fast: bool, headless: bool) -> tuple[dict[str, float], float
     return out, total / n / 1e3
 
 
+def plant_figures(sc) -> None:
+    """CPU µs of the plant's Euler step and of a whole plant tick, pure path against the
+    compiled kernel (same process, medians of 3 × 4,000 calls while drilling on bottom)."""
+    import numpy as np
+
+    from sim_core import kernels
+    from sim_core.model import ModelParams, derivative
+    from sim_core.plant import Command, Plant
+
+    p = ModelParams.from_scenario(sc)
+    plants = {"pure": Plant(sc, np.random.default_rng(0), p, fast=False)}
+    kern = kernels.euler_kernel()
+    if kern is not None:
+        plants["compiled"] = Plant(sc, np.random.default_rng(0), p)
+    cmd = Command(5.0, 0.7, True)
+    for q in plants.values():
+        for _ in range(400):  # tag rock, drill on bottom
+            q.step(cmd)
+    x, th = plants["pure"].x.copy(), kernels.param_vector(p)
+    u, rd, out = np.array([5.0, 0.7]), np.array([1e-3, sc.dt_s]), np.empty(7)
+
+    def cpu_us(f, n=4000):
+        t0 = time.thread_time()
+        for _ in range(n):
+            f()
+        return (time.thread_time() - t0) / n * 1e6
+
+    rows: dict[str, list[float]] = defaultdict(list)
+    for _ in range(3):
+        rows["Euler step, model.derivative"].append(
+            cpu_us(lambda: x + sc.dt_s * derivative(x, (5.0, 0.7), p, 1e-3))
+        )
+        if kern is not None:
+            rows["Euler step, compiled kernel"].append(cpu_us(lambda: kern(x, u, rd, th, out)))
+        for name, q in plants.items():
+            rows[f"plant tick, {name}"].append(cpu_us(lambda q=q: q.step(cmd)))
+    print("\nplant (CPU µs, medians):")
+    for name, v in rows.items():
+        print(f"  {name:<32}{statistics.median(v):8.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--scenario", default=str(ROOT / "scenarios/s3-competition-noisy.yaml"))
@@ -154,6 +195,7 @@ def main() -> None:
     )
     for label, *_ in paths[1:]:
         print(f"{label}/before real-time factor: {med[label] / med['before']:.2f}× (same run)")
+    plant_figures(sc)
 
 
 if __name__ == "__main__":

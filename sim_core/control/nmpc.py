@@ -18,12 +18,16 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
     constraints, so the QP is over the moves and slacks only (NU·c + N numbers, the WOB band its
     only general constraints) and a dense active-set solver (daqp by default) solves it; the QP
     data, the condensing and the shooting multipliers come from one CasADi Function. It is the
-    same QP as the sparse one (the steps agree to ~1e-10), about 10× cheaper to solve;
+    same QP as the sparse one (the steps agree to ~1e-10); the QP solve is about 10× cheaper
+    (measured 27–67 µs against 0.26–0.5 ms), a whole SQP iteration ~1.2–1.5× (the evaluation
+    of the Jacobians, ~0.2–0.4 ms in CasADi's virtual machine, dominates);
   - "sparse": the multiple-shooting QP as it is, solved by qrqp (the QP data as nonzeros), its
     active set warm-started from the last QP.
-  On S3 noisy + NMPC path, seeds 1–5, the SQP scored a median of 0.0359 m against ipopt's
-  0.0307 m at about a fifth of the solve time; full-step RTI (max_iter 1) steered worse
-  (0.044 m median, seeds 1–5); see benchmarks/bench_mpc_speed.py for the measured times;
+  On S3 noisy + NMPC path the SQP (condensed) scored a median of 0.0302 m over seeds 1–10
+  (0.0388 m over seeds 1–5; the sparse QP 0.0359 m there, ipopt 0.0307 m at about five times
+  the solve time); the real-time iteration (max_iter 1) steered worse (0.044 m median, seeds
+  1–5), max_iter 2 scored 0.0312 m over seeds 1–10; see benchmarks/bench_mpc_speed.py for the
+  measured times;
 - "ipopt": the same NLP with ipopt (exact Hessian, MUMPS, ≤ 30 iterations), warm-started —
   the reference.
 """
