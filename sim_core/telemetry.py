@@ -105,6 +105,11 @@ class Frame:
     imu_psi: float = doc("IMU yaw ψ in {Ic}, rad")
     # estimate
     est_pos_i: np.ndarray = doc("estimated bit position in {I} (north, east, down), m", parts=XYZ)
+    est_bit_pos_i: np.ndarray = doc(
+        "estimated bit position now in {I}, m: on bottom the bit above; off bottom up the hole "
+        "from it by the MD the bit is off bottom, along the hole direction",
+        parts=XYZ,
+    )
     est_euler: np.ndarray = doc("estimated BHA roll φ, pitch θ, yaw ψ in {Ic}, rad", parts=EULER)
     est_inc_rad: float = doc("hole inclination from vertical, rad")
     est_az_rad: float = doc("hole azimuth from north, clockwise, rad")

@@ -218,6 +218,7 @@ class Twin:
             imu_theta=m.imu_theta,
             imu_psi=m.imu_psi,
             est_pos_i=fix.bit_i,
+            est_bit_pos_i=fix.bit_i - max(0.0, est.md_m - est.bit_md_m) * fix.tangent_i,
             est_euler=est.x[3:6].copy(),
             est_inc_rad=inc,
             est_az_rad=az,

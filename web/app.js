@@ -19,7 +19,7 @@ const NEEDS = {
   live_state: ["seq", "t_s", "mode", "reason", "status", "alarms", "tool_face", "guidance",
     "recent_transitions", "frame"],
   frame: ["wob_n", "est_rop_m_s", "td_rpm", "td_torque_nm", "hm_pos_m", "est_bit_md_m",
-    "est_md_m", "est_pos_i", "on_bottom", "est_inc_rad", "est_az_rad", "slide_fraction"],
+    "est_md_m", "est_pos_i", "est_bit_pos_i", "on_bottom", "est_inc_rad", "est_az_rad", "slide_fraction"],
   guidance: ["index", "dls_required_deg_m", "bha_dls_rad_m", "distance_3d_m",
     "distance_across_m", "azimuth_to_target_rad", "tool_face_rad", "tool_face_mode",
     "reachable", "remaining"],
@@ -126,10 +126,8 @@ function render(st) {
     setText("torque", fmt(f.td_torque_nm, 2));
     setText("hm", fmt(f.hm_pos_m * 100, 1));
     setText("md", fmt(f.est_bit_md_m, 3));
-    // est_pos_i is the bit on bottom; off bottom it stays at the hole bottom (the bit is above
-    // it), so the tile then says what it shows.
-    setText("tvd-label", f.on_bottom ? "Bit depth TVD" : "Hole depth TVD");
-    setText("tvd", fmt(f.est_pos_i ? f.est_pos_i[2] : null, 3));
+    // the bit's TVD now: off bottom the twin places it up the hole from the hole bottom
+    setText("tvd", fmt(f.est_bit_pos_i ? f.est_bit_pos_i[2] : null, 3));
     setText("hole-md", fmt(f.est_md_m, 3));
     setText("inc", deg(f.est_inc_rad));
     setText("azi", f.est_inc_rad > 0.002 ? fmt(deg360(f.est_az_rad), 1) : "—");

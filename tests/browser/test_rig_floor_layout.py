@@ -126,11 +126,12 @@ def test_layout_at_three_sizes_with_the_safety_alarm(browser_ctx, live):
         page.wait_for_function("document.querySelector('#run-state').textContent === 'paused'")
         page.wait_for_selector("#alarms [data-code=safety]")
         page.evaluate("showToast('paused for the layout check: ' + 'x'.repeat(60), false)")
-        # off bottom the TVD tile says it shows the hole bottom (the Frame has no bit TVD then)
+        # off bottom (picked up in the safety sequence) the TVD tile shows the bit, above the hole
         frame = _state(live)["frame"]
-        label = "Bit depth TVD" if frame["on_bottom"] else "Hole depth TVD"
-        assert page.text_content("#tvd-label") == label
-        assert page.text_content("#tvd") == f"{frame['est_pos_i'][2]:.3f}"
+        assert page.text_content("#tvd-label") == "Bit depth TVD"
+        assert page.text_content("#tvd") == f"{frame['est_bit_pos_i'][2]:.3f}"
+        if not frame["on_bottom"]:
+            assert frame["est_bit_pos_i"][2] < frame["est_pos_i"][2]
         for w, h in SIZES:
             page.set_viewport_size({"width": w, "height": h})
             page.wait_for_timeout(300)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from sim_core.twin import Twin
 from tests.conftest import run_scenario
@@ -109,3 +110,16 @@ def test_every_scenario_is_reproducible_from_its_seed(scenario):
         tw2 = Twin(sc)
         b = [_digest(tw2.step()) for _ in range(len(a))]
         assert a == b, f"{path.name} is not reproducible"
+
+
+def test_the_bit_off_bottom_is_up_the_hole_from_the_hole_bottom():
+    frames = run_scenario("s3-competition-noisy").frames
+    off = [f for f in frames if f.est_md_m - f.est_bit_md_m > 0.01 and f.est_md_m > 0.2]
+    on = [f for f in frames if f.on_bottom and f.mode == "DIRECTIONAL_DRILLING"]
+    assert off and on
+    for f in off[::50]:
+        back = np.linalg.norm(f.est_pos_i - f.est_bit_pos_i)
+        assert back == pytest.approx(f.est_md_m - f.est_bit_md_m, rel=1e-9)
+        assert f.est_bit_pos_i[2] < f.est_pos_i[2]  # above the hole bottom
+    for f in on[::50]:
+        assert np.linalg.norm(f.est_pos_i - f.est_bit_pos_i) < 1e-3
