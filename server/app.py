@@ -36,6 +36,8 @@ from server.downloads import content_disposition
 from server.http_errors import OptionsAnswer, http_error
 from server.limits import BodyLimit
 from server.outputs.end_of_well import end_of_well_html
+from server.planner.api import add_plan_routes
+from server.planner.jobs import PlanJobs
 from server.schema import (
     ActionReply,
     BentAngleBody,
@@ -84,6 +86,7 @@ class Settings:
     access: AccessPolicy | None = None  # None: the policy for `host` (see server/access.py)
     link: object = None  # a started rig link (mirror mode), see server.riglink
     record_dir: str | None = None  # record each run there (SQLite)
+    plan_workers: int | None = None  # worker processes of a plan job (default: cores − 1)
 
 
 def default_scenario() -> Scenario:
@@ -158,6 +161,7 @@ def create_app(settings: Settings) -> FastAPI:
         link=settings.link,
         record_dir=settings.record_dir,
     )
+    plan_jobs = PlanJobs(workers=settings.plan_workers)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -187,6 +191,7 @@ def create_app(settings: Settings) -> FastAPI:
                 settings.link.stop()
             if viser_server is not None:
                 viser_server.stop()
+            await asyncio.to_thread(plan_jobs.shutdown)
 
     app = FastAPI(
         title="drilltwin live service",
@@ -426,6 +431,8 @@ def create_app(settings: Settings) -> FastAPI:
         return await rebuild(f"scenario {sc.name}", scenario=sc)
 
     _add_deliverables(app, session)
+    add_plan_routes(app, plan_jobs)  # /api/plans: plan jobs in worker processes
+    app.state.plan_jobs = plan_jobs
 
     # ------------------------------------------------------------------ the page
     web = resources.web_dir()
