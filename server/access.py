@@ -1,7 +1,8 @@
 """Who may control the rig: the control token, the Origin check and JSON-only actions.
 
-Reads (every GET, the rig-floor display, the live feed, the 3-D view) are open. Control actions
-(POST /api/actions/..., the Viser panel's buttons) are guarded:
+Reads (every GET, the rig-floor display, the live feed, the 3-D view) are open. Control
+(every other method under /api/: POST /api/actions/..., starting a plan; the Viser panel's
+buttons) is guarded:
 
 - a **token** is required whenever the service listens beyond loopback or a token is configured
   (`--token`, or the environment variable DRILLTWIN_TOKEN); listening beyond loopback without
@@ -10,7 +11,7 @@ Reads (every GET, the rig-floor display, the live feed, the 3-D view) are open. 
   once per browser tab.
 - **Origin**: a browser request whose `Origin` is not the service's own (or one given with
   `--allow-origin`) is refused, so another web page the operator opens cannot press buttons.
-- **JSON only**: an action's body must be `application/json` (a plain HTML form cannot send it
+- **JSON only**: a POST's body must be `application/json` (a plain HTML form cannot send it
   cross-origin without the browser asking first), even when the action takes no fields.
 
 Refusals: 401 (no or wrong token), 403 (foreign origin), 415 (not JSON), each with a message.
@@ -27,7 +28,8 @@ from urllib.parse import urlsplit
 
 TOKEN_ENV = "DRILLTWIN_TOKEN"
 TOKEN_HEADER = "x-drilltwin-token"
-ACTION_PREFIX = "/api/actions/"
+API_PREFIX = "/api/"
+READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 MIN_TOKEN_CHARS = 8
 
 
@@ -121,8 +123,10 @@ def presented_token(headers: dict[str, str]) -> str | None:
 def refusal(policy: AccessPolicy, method: str, path: str, headers: dict[str, str], scheme: str):
     """Why an action request is refused, as (HTTP status, message), or None when allowed.
 
-    `headers` are lower-case names → values. Only POSTs under /api/actions/ are guarded."""
-    if method != "POST" or not path.startswith(ACTION_PREFIX):
+    `headers` are lower-case names → values. Every request that can change something (any
+    method but GET, HEAD and OPTIONS) under /api/ is guarded: the rig-floor actions and any
+    other control endpoint (such as starting a plan), present or to come."""
+    if method in READ_METHODS or not path.startswith(API_PREFIX):
         return None
     origin = headers.get("origin")
     if origin is not None and origin != "null":
@@ -136,7 +140,9 @@ def refusal(policy: AccessPolicy, method: str, path: str, headers: dict[str, str
     elif origin == "null" or headers.get("sec-fetch-site") == "cross-site":
         return 403, "origin: actions from another site are not allowed"
     ctype = headers.get("content-type", "").split(";")[0].strip().lower()
-    if ctype != "application/json":
+    # a POST is what an HTML form (or any "simple" cross-site request) can send; other methods
+    # need the browser's preflight, so the body rule is for POSTs
+    if method == "POST" and ctype != "application/json":
         return 415, (
             "content-type: actions take a JSON body (Content-Type: application/json; "
             "{} for actions without fields)"

@@ -139,3 +139,11 @@ def test_serve_help_names_the_token_options(capsys):
         main(["serve", "--help"])
     out = capsys.readouterr().out
     assert "--token" in out and "DRILLTWIN_TOKEN" in out and "--allow-origin" in out
+
+
+def test_every_changing_method_under_api_is_guarded():
+    p = AccessPolicy(TOKEN)
+    for method, path in (("POST", "/api/plans"), ("DELETE", "/api/plans/1"), ("PUT", "/api/x")):
+        assert ask(p, JSON, path=path, method=method)[0] == 401
+        assert ask(AccessPolicy(), {"origin": "http://evil.example"}, path, method)[0] == 403
+    assert ask(p, JSON, path="/api/plans", method="GET") is None
