@@ -645,9 +645,9 @@ def parse_yaml(text: str, source: str = "yaml") -> dict:
         raise ScenarioError(
             f"{source}: nested too deeply (a scenario nests at most {MAX_NESTING} levels)"
         ) from None
+    check_size(data, source)
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: the top level must be a mapping of fields")
-    check_size(data, source)
     return data
 
 
