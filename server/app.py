@@ -69,6 +69,7 @@ class Settings:
     autostart: bool = True
     feed_hz: float = 20.0
     link: object = None  # a started rig link (mirror mode), see server.riglink
+    runner: object = None  # what the session steps instead of a Twin (a FramePlayer: replay)
     record_dir: str | None = None  # record each run there (SQLite)
 
 
@@ -122,6 +123,7 @@ def create_app(settings: Settings) -> FastAPI:
         autostart=settings.autostart,
         link=settings.link,
         record_dir=settings.record_dir,
+        runner=settings.runner,
     )
 
     @contextlib.asynccontextmanager
@@ -515,7 +517,9 @@ def serve(args) -> int:
             return fail(f"--{name.replace('_', '-')}: {p} is not a port number")
     link = None
     try:
-        sc = load_scenario(args.scenario) if args.scenario else default_scenario()
+        sc = getattr(args, "scenario_obj", None)
+        if sc is None:
+            sc = load_scenario(args.scenario) if args.scenario else default_scenario()
         if getattr(args, "rig", None):
             link = _start_link(args, sc)
         elif getattr(args, "control", False) or getattr(args, "rig_mapping", None):
@@ -531,6 +535,7 @@ def serve(args) -> int:
                 loop=bool(getattr(args, "loop", False)),
                 link=link,
                 record_dir=getattr(args, "record", None),
+                runner=getattr(args, "runner", None),
             )
         )
     except ScenarioError as exc:
@@ -540,11 +545,11 @@ def serve(args) -> int:
     if not _port_free(args.host, args.port):
         return _stop_then(link, fail(f"--port: {args.host}:{args.port} is already in use"))
     where = Path(args.scenario).name if args.scenario else resources.DEFAULT_SCENARIO
-    head = (
-        f"drilltwin: MIRROR of {args.rig} ('{sc.name}', {where})"
-        if link is not None
-        else f"drilltwin: serving '{sc.name}' ({where}) at ×{speed:g}"
-    )
+    head = f"drilltwin: serving '{sc.name}' ({where}) at ×{speed:g}"
+    if link is not None:
+        head = f"drilltwin: MIRROR of {args.rig} ('{sc.name}', {where})"
+    elif getattr(args, "runner", None) is not None:
+        head = f"drilltwin: replaying {args.file} ('{sc.name}') at ×{speed:g}"
     print(
         f"{head}\n"
         f"  rig-floor page  http://{args.host}:{args.port}/\n"

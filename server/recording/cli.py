@@ -14,12 +14,18 @@ EXIT_USAGE = 2
 def add_parsers(subparsers) -> None:
     """Add `replay` and `export` to the drilltwin command line."""
     r = subparsers.add_parser(
-        "replay", help="play a recording back (its Frames, real time × speed)"
+        "replay", help="play a recording back through the rig-floor page and the 3-D view"
     )
     r.add_argument("file", help="recording (.sqlite)")
     r.add_argument("--speed", type=float, default=1.0, help="real time × speed (default 1)")
-    r.add_argument("--from", dest="from_s", type=float, default=None, help="start at this time, s")
-    r.add_argument("--json", action="store_true", help="print every Frame as a JSON line")
+    r.add_argument("--host", default="127.0.0.1")
+    r.add_argument("--port", type=int, default=8000)
+    r.add_argument("--viser-port", type=int, default=8080)
+    r.add_argument(
+        "--print", action="store_true", help="print the run (a line a second) instead of serving it"
+    )
+    r.add_argument("--from", dest="from_s", type=float, default=None, help="--print: start at, s")
+    r.add_argument("--json", action="store_true", help="--print: every Frame as a JSON line")
     r.set_defaults(func=cmd_replay)
     e = subparsers.add_parser("export", help="write the deliverables of a recording")
     e.add_argument("file", help="recording (.sqlite)")
@@ -42,6 +48,8 @@ def _open(path: str):
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    if not args.print and not args.json:
+        return _serve_replay(args)
     from server.recording.replay import FrameReplay
     from server.schema import frame_to_wire
 
@@ -68,6 +76,30 @@ def cmd_replay(args: argparse.Namespace) -> int:
                 )
         time.sleep(0.02)
     return 0
+
+
+def _serve_replay(args: argparse.Namespace) -> int:
+    """The recording's Frames through the live service (pause, resume, speed as for a run)."""
+    rec, err = _open(args.file)
+    if rec is None:
+        return _fail(err)
+    with rec:
+        info = rec.info
+        if info is None:
+            return _fail(f"{args.file}: the recording has no run information to replay")
+        frames = list(rec.frames())
+    if not frames:
+        return _fail(f"{args.file}: the recording holds no Frames")
+    from server.app import serve
+    from sim_core.playback import FramePlayer
+
+    args.runner = FramePlayer(info, frames)
+    args.scenario_obj = info.scenario
+    args.scenario = None
+    args.demo = args.loop = False
+    args.rig = None
+    args.record = None
+    return serve(args)
 
 
 def cmd_export(args: argparse.Namespace) -> int:

@@ -73,7 +73,7 @@ def test_iso_utc_to_the_millisecond():
 
 
 def test_replay_cli_prints_the_run(recording):
-    r = _cli("replay", str(recording), "--speed", "1000")
+    r = _cli("replay", str(recording), "--print", "--speed", "1000")
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert len(lines) >= 200 and "TAG_ROCK" in r.stdout
@@ -89,3 +89,67 @@ def test_replay_cli_prints_the_run(recording):
 def test_bad_recording_exit_2(args, needle):
     r = _cli(*args)
     assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.slow
+def test_replay_serves_the_recorded_frames_exactly(recording):
+    import os
+    import time
+
+    import httpx
+
+    from server.recording.store import Recording
+    from server.riglink.testing import free_port
+    from server.schema import frame_to_wire
+
+    port = free_port()
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "replay",
+            str(recording),
+            "--speed",
+            "100",
+            "--port",
+            str(port),
+            "--viser-port",
+            "0",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=ROOT,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )
+    try:
+        base = f"http://127.0.0.1:{port}"
+        deadline = time.monotonic() + 90
+        state = None
+        while time.monotonic() < deadline:
+            try:
+                state = httpx.get(base + "/api/state", timeout=3).json()
+                if state["status"]["tick"] >= 2500:  # every recorded Frame played
+                    break
+            except (httpx.HTTPError, ValueError):
+                pass
+            time.sleep(0.3)
+        assert state is not None and state["status"]["tick"] == 2500, (
+            state and state["status"]
+        )
+        served = []
+        since = -1.0
+        while True:
+            page = httpx.get(base + f"/api/frames?since={since}&limit=5000", timeout=10).json()
+            served += page["frames"]
+            if page["next_since"] is None:
+                break
+            since = page["next_since"]
+        r = httpx.post(base + "/api/actions/jam", timeout=10)
+        assert r.status_code == 409
+    finally:
+        p.terminate()
+        p.wait(20)
+    with Recording(recording) as rec:
+        recorded = [frame_to_wire(f) for f in rec.frames()]
+    assert served == recorded
