@@ -134,9 +134,7 @@ def test_replay_serves_the_recorded_frames_exactly(recording):
             except (httpx.HTTPError, ValueError):
                 pass
             time.sleep(0.3)
-        assert state is not None and state["status"]["tick"] == 2500, (
-            state and state["status"]
-        )
+        assert state is not None and state["status"]["tick"] == 2500, state and state["status"]
         served = []
         since = -1.0
         while True:
