@@ -23,34 +23,38 @@ from pydantic import BaseModel
 ALLOWED_PACKAGES = ("sim_core", "server")
 
 
+_PLAIN = (float, int, str, bool, type(None))
+
+
 def _enc(o: Any) -> Any:
-    if isinstance(o, BaseModel):
-        return {
-            "__pyd__": f"{type(o).__module__}:{type(o).__qualname__}",
-            "v": o.model_dump(mode="json"),
-        }
-    if isinstance(o, enum.Enum):
-        return {"__enum__": f"{type(o).__module__}:{type(o).__qualname__}", "v": _enc(o.value)}
-    if dataclasses.is_dataclass(o) and not isinstance(o, type):
-        d = {"__dc__": f"{type(o).__module__}:{type(o).__qualname__}"}
-        for f in dataclasses.fields(o):
-            d[f.name] = _enc(getattr(o, f.name))
+    t = type(o)
+    if t in _PLAIN:
+        return o
+    if t is list:
+        return [_enc(v) for v in o]
+    if hasattr(t, "__dataclass_fields__"):
+        d = {"__dc__": f"{t.__module__}:{t.__qualname__}"}
+        for name in t.__dataclass_fields__:
+            if t.__dataclass_fields__[name]._field_type is dataclasses._FIELD:
+                d[name] = _enc(getattr(o, name))
         return d
-    if isinstance(o, np.ndarray):
+    if t is np.ndarray:
         return {"__nd__": o.tolist(), "dtype": str(o.dtype), "shape": list(o.shape)}
     if isinstance(o, np.generic):
-        return {"__np__": type(o).__name__, "v": o.item()}
+        return {"__np__": t.__name__, "v": o.item()}
+    if isinstance(o, BaseModel):
+        return {"__pyd__": f"{t.__module__}:{t.__qualname__}", "v": o.model_dump(mode="json")}
+    if isinstance(o, enum.Enum):
+        return {"__enum__": f"{t.__module__}:{t.__qualname__}", "v": _enc(o.value)}
     if isinstance(o, dict):
-        if all(isinstance(k, str) for k in o):
+        if all(type(k) is str for k in o):
             return {k: _enc(v) for k, v in o.items()}
         return {"__map__": [[_enc(k), _enc(v)] for k, v in o.items()]}
     if isinstance(o, tuple):
         return {"__tuple__": [_enc(v) for v in o]}
-    if isinstance(o, list):
-        return [_enc(v) for v in o]
-    if o is None or isinstance(o, (bool, int, float, str)):
+    if isinstance(o, (bool, int, float, str)):  # subclasses (e.g. a str enum handled above)
         return o
-    raise TypeError(f"cannot record a {type(o).__name__}")
+    raise TypeError(f"cannot record a {t.__name__}")
 
 
 def _cls(ref: str) -> type:

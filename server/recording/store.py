@@ -100,7 +100,7 @@ class Recorder:
         """Queue a run-information entry (JSON), e.g. the summary at the end."""
         self.q.put(("meta", key, 0.0, None, value))
 
-    def close(self, timeout: float = 10.0) -> None:
+    def close(self, timeout: float | None = 10.0) -> None:
         """Write what is queued, commit and close."""
         if not self._closed.is_set():
             self.q.put(None)
