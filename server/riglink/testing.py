@@ -66,8 +66,14 @@ class EmulatorProcess:
             left = end - time.monotonic()
             if left <= 0 or self.proc.poll() is not None:
                 err = buf.decode(errors="replace")
+                code = self.proc.poll()
                 self.stop()
-                raise RuntimeError(f"emulate-rig did not start: {err.strip()[-500:]}")
+                why = (
+                    f"exited with code {code}"
+                    if code is not None
+                    else f"silent for {self.startup_s:g} s"
+                )
+                raise RuntimeError(f"emulate-rig did not start ({why}): {err.strip()[-500:]}")
             ready, _, _ = select.select([self.proc.stderr], [], [], min(left, 0.2))
             if ready:
                 chunk = os.read(self.proc.stderr.fileno(), 4096)
