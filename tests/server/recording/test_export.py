@@ -138,12 +138,12 @@ def test_replay_serves_the_recorded_frames_exactly(recording):
         served = []
         since = -1.0
         while True:
-            page = httpx.get(base + f"/api/frames?since={since}&limit=5000", timeout=10).json()
+            page = httpx.get(base + f"/api/frames?since={since}&limit=1000", timeout=10).json()
             served += page["frames"]
             if page["next_since"] is None:
                 break
             since = page["next_since"]
-        r = httpx.post(base + "/api/actions/jam", timeout=10)
+        r = httpx.post(base + "/api/actions/jam", json={}, timeout=10)
         assert r.status_code == 409
     finally:
         p.terminate()

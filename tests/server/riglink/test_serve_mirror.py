@@ -94,7 +94,7 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
             assert st["status"]["source"] == f"rig {emu.url}"
             assert st["status"]["mirror"]["connected"] and st["frame"]["truth"] is None
             time.sleep(6.0)
-            page = _get(base + "/api/frames?since=-1&limit=5000")
+            page = _get(base + "/api/frames?since=-1&limit=1000")
             frames = page["frames"]
             assert len(frames) >= 80
             # the display agrees with the emulator's truth
