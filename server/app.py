@@ -24,20 +24,28 @@ from pathlib import Path
 from typing import Annotated
 
 import uvicorn
-import yaml
 from fastapi import Body, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from server import resources
+from server.access import AccessPolicy, ActionGuard, make_policy
+from server.downloads import content_disposition
+from server.http_errors import OptionsAnswer, http_error
+from server.limits import BodyLimit
 from server.outputs.end_of_well import end_of_well_html
+from server.planner.api import add_plan_routes
+from server.planner.jobs import PlanJobs
 from server.schema import (
     ActionReply,
     BentAngleBody,
     ControllerBody,
+    ErrorReply,
     FramesPage,
     LiveState,
+    NoFields,
     PathMethodBody,
     ResetBody,
     ScenarioBody,
@@ -47,7 +55,14 @@ from server.schema import (
     json_schemas,
 )
 from server.session import ActionResult, Session, invalid
-from sim_core.config import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from sim_core.config import (
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    scenario_from_dict,
+    scenario_from_yaml,
+    updated_scenario,
+)
 from sim_core.control import available_controllers
 from sim_core.deliverables import survey_csv_text
 from sim_core.planning import PATH_BUILDERS
@@ -68,6 +83,11 @@ class Settings:
     loop: bool = False
     autostart: bool = True
     feed_hz: float = 20.0
+    access: AccessPolicy | None = None  # None: the policy for `host` (see server/access.py)
+    link: object = None  # a started rig link (mirror mode), see server.riglink
+    runner: object = None  # what the session steps instead of a Twin (a FramePlayer: replay)
+    record_dir: str | None = None  # record each run there (SQLite)
+    plan_workers: int | None = None  # worker processes of a plan job (default: cores − 1)
 
 
 def default_scenario() -> Scenario:
@@ -89,6 +109,26 @@ def _reply(session: Session, res: ActionResult) -> JSONResponse:
     return JSONResponse(body, status_code=res.code)
 
 
+_WHY = {
+    400: "malformed JSON",
+    401: "no or wrong control token",
+    403: "the request comes from another origin",
+    404: "no such bundled scenario",
+    409: "not allowed now (the reason)",
+    413: "the body is larger than 1 MB",
+    415: "the body is not application/json",
+    422: "a field is invalid (named in `detail`; each in `errors`)",
+    503: "the session is not running or did not answer in time",
+}
+
+
+def documented(*codes: int, ok: dict | None = None) -> dict:
+    """OpenAPI `responses` for an endpoint: its 200 and each refusal it can answer with."""
+    out: dict = {200: ok} if ok else {}
+    out.update({c: {"model": ErrorReply, "description": _WHY[c]} for c in codes})
+    return out
+
+
 def _loc(loc) -> str:
     parts = [str(x) for x in loc if x not in ("body", "query", "path")]
     return ".".join(parts) or "body"
@@ -100,17 +140,18 @@ async def _validation_error(request: Request, exc: RequestValidationError) -> JS
         e = next(e for e in errors if e.get("type") == "json_invalid")
         where = e.get("loc", ["body", "?"])[-1]
         msg = f"body: malformed JSON at position {where}: {e.get('ctx', {}).get('error', '')}"
-        return JSONResponse({"detail": msg.rstrip(": ")}, status_code=400)
+        return JSONResponse({"ok": False, "detail": msg.rstrip(": ")}, status_code=400)
     lines = []
     for e in errors:
         m = str(e.get("msg", "")).removeprefix("Value error, ")
         lines.append(f"{_loc(e.get('loc', ()))}: {m}")
     clean = [{k: v for k, v in e.items() if k in ("loc", "msg", "type")} for e in errors]
-    return JSONResponse({"detail": "; ".join(lines), "errors": clean}, status_code=422)
+    return JSONResponse({"ok": False, "detail": "; ".join(lines), "errors": clean}, status_code=422)
 
 
 # ----------------------------------------------------------------------------- the app
 def create_app(settings: Settings) -> FastAPI:
+    access = settings.access if settings.access is not None else make_policy(settings.host)
     session = Session(
         settings.scenario,
         speed=settings.speed,
@@ -118,7 +159,11 @@ def create_app(settings: Settings) -> FastAPI:
         loop=settings.loop,
         feed_hz=settings.feed_hz,
         autostart=settings.autostart,
+        link=settings.link,
+        record_dir=settings.record_dir,
+        runner=settings.runner,
     )
+    plan_jobs = PlanJobs(workers=settings.plan_workers)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -134,7 +179,7 @@ def create_app(settings: Settings) -> FastAPI:
             got = viser_server.get_port()
             if settings.viser_port not in (0, got):
                 log.warning("viser port %d busy: the 3-D view is on %d", settings.viser_port, got)
-            session.attach_scene(Scene(viser_server, session))
+            session.attach_scene(Scene(viser_server, session, access))
         app.state.viser = viser_server
         session.hub.bind(asyncio.get_running_loop())
         session.start()
@@ -144,8 +189,11 @@ def create_app(settings: Settings) -> FastAPI:
             session.hub.bind(None)
             if not session.stop():
                 log.warning("the session thread did not stop in time")
+            if settings.link is not None:
+                settings.link.stop()
             if viser_server is not None:
                 viser_server.stop()
+            await asyncio.to_thread(plan_jobs.shutdown)
 
     app = FastAPI(
         title="drilltwin live service",
@@ -161,8 +209,13 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.session = session
     app.state.settings = settings
+    app.state.access = access
     app.state.feeds_ended = False
+    app.add_middleware(ActionGuard, policy=access)
+    app.add_middleware(OptionsAnswer)
+    app.add_middleware(BodyLimit)  # outermost: a huge body is refused before anything reads it
     app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(StarletteHTTPException, http_error)
 
     def viser_port() -> int | None:
         v = getattr(app.state, "viser", None)
@@ -188,11 +241,13 @@ def create_app(settings: Settings) -> FastAPI:
         "/api/frames",
         tags=["read"],
         summary="Frames with t_s > since (for late joiners), oldest first, paged",
-        responses={200: {"model": FramesPage}},
+        responses=documented(422, ok={"model": FramesPage}),
     )
     def frames(
         since: Annotated[float, Query(description="simulated time, s; -1 for the start")] = -1.0,
-        limit: Annotated[int, Query(ge=1, le=5000)] = 1000,
+        limit: Annotated[
+            int, Query(ge=1, le=1000, description="frames per page (≤ 1000: a page stays ~2 MB)")
+        ] = 500,
         every: Annotated[int, Query(ge=1, le=1000, description="keep every n-th frame")] = 1,
     ) -> Response:
         run_id, chunk, next_since = session.frames_since(since, limit, every)
@@ -217,7 +272,12 @@ def create_app(settings: Settings) -> FastAPI:
             "envelope": sc.envelope.model_dump(),
         }
 
-    @app.get("/api/summary", tags=["read"], summary="The run's summary so far (scores, states)")
+    @app.get(
+        "/api/summary",
+        tags=["read"],
+        summary="The run's summary so far (scores, states)",
+        responses=documented(503),
+    )
     async def summary() -> JSONResponse:
         res = await session.acall("summary")
         if not res.ok:
@@ -271,28 +331,30 @@ def create_app(settings: Settings) -> FastAPI:
             return _reply(session, got)
         return _reply(session, await asyncio.wrap_future(got))
 
-    replies = {200: {"model": ActionReply}, 409: {"description": "not allowed now (reason)"}}
+    replies = documented(400, 401, 403, 404, 409, 413, 415, 422, 503, ok={"model": ActionReply})
 
     @app.post("/api/actions/start", tags=["actions"], responses=replies)
-    async def start() -> JSONResponse:
+    async def start(_: Annotated[NoFields, Body()]) -> JSONResponse:
         """Start the run (a finished run starts over); 409 when already running or paused."""
         return await act("start")
 
     @app.post("/api/actions/pause", tags=["actions"], responses=replies)
-    async def pause() -> JSONResponse:
+    async def pause(_: Annotated[NoFields, Body()]) -> JSONResponse:
         return await act("pause")
 
     @app.post("/api/actions/resume", tags=["actions"], responses=replies)
-    async def resume() -> JSONResponse:
+    async def resume(_: Annotated[NoFields, Body()]) -> JSONResponse:
         return await act("resume")
 
     @app.post("/api/actions/reset", tags=["actions"], responses=replies)
-    async def reset(body: Annotated[ResetBody | None, Body()] = None) -> JSONResponse:
+    async def reset(body: ResetBody) -> JSONResponse:
         """A new run of the current scenario (bent angle and settings kept)."""
-        body = body or ResetBody()
         sc = session.sc
         if body.seed is not None:
-            sc = sc.model_copy(update={"seed": body.seed})
+            try:
+                sc = updated_scenario(sc, {"seed": body.seed})
+            except ScenarioError as exc:
+                return _reply(session, invalid(str(exc).removeprefix("scenario: ")))
         got = await asyncio.to_thread(session.prepare, scenario=sc)
         if isinstance(got, ActionResult):
             return _reply(session, got)
@@ -305,7 +367,7 @@ def create_app(settings: Settings) -> FastAPI:
         return await act("speed", speed=body.speed)
 
     @app.post("/api/actions/jam", tags=["actions"], responses=replies)
-    async def jam() -> JSONResponse:
+    async def jam(_: Annotated[NoFields, Body()]) -> JSONResponse:
         """Jam drilling: stall the downhole motor; the supervisor must notice and recover."""
         return await act("jam")
 
@@ -356,30 +418,23 @@ def create_app(settings: Settings) -> FastAPI:
                 if path is None:
                     have = ", ".join(sorted(resources.bundled_scenarios()))
                     return _reply(
-                        session, invalid(f"name: no bundled scenario '{body.name}' (have: {have})")
+                        session,
+                        ActionResult(
+                            False, 404, f"name: no bundled scenario '{body.name}' (have: {have})"
+                        ),
                     )
                 sc = load_scenario(path)
             elif body.scenario is not None:
                 sc = scenario_from_dict(body.scenario, source="scenario")
             else:
-                try:
-                    data = yaml.safe_load(body.yaml or "")
-                except yaml.YAMLError as exc:
-                    return _reply(session, invalid(f"yaml: not valid YAML: {exc}"))
-                if not isinstance(data, dict):
-                    return _reply(session, invalid("yaml: the top level must be a mapping"))
-                sc = scenario_from_dict(data, source="yaml")
+                sc = scenario_from_yaml(body.yaml or "", source="yaml")
         except ScenarioError as exc:
             return _reply(session, invalid(str(exc)))
         return await rebuild(f"scenario {sc.name}", scenario=sc)
 
     _add_deliverables(app, session)
-
-    @app.api_route(
-        "/api/{rest:path}", methods=["GET", "POST", "PUT", "DELETE"], include_in_schema=False
-    )
-    def no_such_endpoint(rest: str) -> JSONResponse:
-        return JSONResponse({"detail": f"no endpoint /api/{rest} (see /docs)"}, status_code=404)
+    add_plan_routes(app, plan_jobs)  # /api/plans: plan jobs in worker processes
+    app.state.plan_jobs = plan_jobs
 
     # ------------------------------------------------------------------ the page
     web = resources.web_dir()
@@ -414,7 +469,12 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
     report_lock = threading.Lock()  # matplotlib figures: one report at a time
 
     async def snapshot():
-        """The run so far as a RunResult, taken on the session thread (consistent)."""
+        """The run so far as a RunResult, taken on the session thread (consistent); an
+        ActionResult with 409 while the run has no frames yet (idle: nothing to deliver)."""
+        if not session.frames_since(-1.0, 1)[1]:
+            return ActionResult(
+                False, 409, "deliverables: the run has no frames yet (start it first)"
+            )
         return await session.acall("result", timeout=30.0)
 
     def filename(ext: str) -> str:
@@ -425,7 +485,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         tags=["deliverables"],
         summary="Definitive survey of the run so far (CSV: header, stations, projection to bit)",
         response_class=Response,
-        responses={200: {"content": {"text/csv": {}}}},
+        responses=documented(409, 503, ok={"content": {"text/csv": {}}}),
     )
     async def survey_csv() -> Response:
         res = await snapshot()
@@ -435,7 +495,9 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         return Response(
             text,
             media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="{filename("survey.csv")}"'},
+            headers={
+                "Content-Disposition": content_disposition("attachment", filename("survey.csv"))
+            },
         )
 
     @app.get(
@@ -443,7 +505,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         tags=["deliverables"],
         summary="End-of-well report of the run so far (one self-contained HTML page)",
         response_class=Response,
-        responses={200: {"content": {"text/html": {}}}},
+        responses=documented(409, 503, ok={"content": {"text/html": {}}}),
     )
     async def report_html() -> Response:
         res = await snapshot()
@@ -460,7 +522,7 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         return Response(
             html,
             media_type="text/html",
-            headers={"Content-Disposition": f'inline; filename="{filename("report.html")}"'},
+            headers={"Content-Disposition": content_disposition("inline", filename("report.html"))},
         )
 
 
@@ -477,6 +539,35 @@ def _port_free(host: str, port: int) -> bool:
     return True
 
 
+def _access_note(access: AccessPolicy) -> str:
+    """The start-up lines that say who may control the rig (the generated token, if any)."""
+    if not access.token_required:
+        return "  control         open to this machine (listening on loopback, no token)"
+    if access.generated:
+        return (
+            f"  control token   {access.token}\n"
+            "                  (generated: actions need 'Authorization: Bearer <token>'; set your "
+            "own with --token or DRILLTWIN_TOKEN)"
+        )
+    return "  control token   required (given with --token or DRILLTWIN_TOKEN)"
+
+
+def _start_link(args, sc: Scenario):
+    """Open and start the rig link of `--rig`; MappingError / ValueError name what is wrong."""
+    from server.riglink.connect import open_link
+    from server.riglink.mapping import load_mapping
+
+    link = open_link(args.rig, sc, load_mapping(args.rig_mapping), control=bool(args.control))
+    link.start(wait_s=15.0)
+    return link
+
+
+def _stop_then(link, code: int) -> int:
+    if link is not None:
+        link.stop()
+    return code
+
+
 def serve(args) -> int:
     """`drilltwin serve`: returns an exit code (2 for bad input, with one message)."""
 
@@ -491,8 +582,25 @@ def serve(args) -> int:
         p = getattr(args, name)
         if not 0 <= p <= 65535:
             return fail(f"--{name.replace('_', '-')}: {p} is not a port number")
+    link = None
     try:
-        sc = load_scenario(args.scenario) if args.scenario else default_scenario()
+        access = make_policy(
+            args.host, getattr(args, "token", None), getattr(args, "allow_origin", None) or ()
+        )
+    except ValueError as exc:
+        return fail(str(exc))
+    try:
+        sc = getattr(args, "scenario_obj", None)
+        if sc is None:
+            sc = (
+                load_scenario(resources.scenario_path(args.scenario))
+                if args.scenario
+                else default_scenario()
+            )
+        if getattr(args, "rig", None):
+            link = _start_link(args, sc)
+        elif getattr(args, "control", False) or getattr(args, "rig_mapping", None):
+            return fail("--control and --rig-mapping go with --rig URL")
         app = create_app(
             Settings(
                 scenario=sc,
@@ -502,22 +610,32 @@ def serve(args) -> int:
                 speed=speed,
                 demo=bool(getattr(args, "demo", False)),
                 loop=bool(getattr(args, "loop", False)),
+                access=access,
+                link=link,
+                record_dir=getattr(args, "record", None),
+                runner=getattr(args, "runner", None),
             )
         )
     except ScenarioError as exc:
-        return fail(str(exc))
-    except ValueError as exc:
-        return fail(str(exc))
+        return _stop_then(link, fail(str(exc)))
+    except (ValueError, RuntimeError) as exc:  # a bad rig URL, mapping, or no sample from it
+        return _stop_then(link, fail(str(exc)))
     if not _port_free(args.host, args.port):
-        return fail(f"--port: {args.host}:{args.port} is already in use")
+        return _stop_then(link, fail(f"--port: {args.host}:{args.port} is already in use"))
     where = Path(args.scenario).name if args.scenario else resources.DEFAULT_SCENARIO
+    head = f"drilltwin: serving '{sc.name}' ({where}) at ×{speed:g}"
+    if link is not None:
+        head = f"drilltwin: MIRROR of {args.rig} ('{sc.name}', {where})"
+    elif getattr(args, "runner", None) is not None:
+        head = f"drilltwin: replaying {args.file} ('{sc.name}') at ×{speed:g}"
     print(
-        f"drilltwin: serving '{sc.name}' ({where}) at ×{speed:g}\n"
+        f"{head}\n"
         f"  rig-floor page  http://{args.host}:{args.port}/\n"
         f"  REST docs       http://{args.host}:{args.port}/docs\n"
         f"  3-D view        http://{args.host}:{args.viser_port}/ (next free port if busy)",
         file=sys.stderr,
     )
+    print(_access_note(access), file=sys.stderr, flush=True)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     config = uvicorn.Config(
         app, host=args.host, port=args.port, log_level="warning", timeout_graceful_shutdown=2

@@ -15,6 +15,7 @@ GUI callbacks run on viser's worker threads: they only submit actions to the ses
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import math
 import time
@@ -25,8 +26,9 @@ import viser
 import viser.transforms as vtf
 from viser import uplot
 
+from server.access import AccessPolicy
 from server.resources import bundled_scenarios
-from server.session import invalid
+from server.session import ActionResult, invalid
 from sim_core.config import ScenarioError, load_scenario
 from sim_core.control import available_controllers as controllers_available
 from sim_core.frames import rot_i_body, rot_y
@@ -227,13 +229,17 @@ class BHABody:
 class Scene:
     """The 3-D view and GUI of one Session (see the module docstring)."""
 
-    def __init__(self, server: viser.ViserServer, session):
+    def __init__(self, server: viser.ViserServer, session, access: AccessPolicy | None = None):
         self.server = server
         self.session = session
+        self.access = access if access is not None else AccessPolicy()
+        self.unlocked: set[int] = set()  # Viser client ids that presented the control token
         sc = server.scene
         sc.set_up_direction("-z")
         sc.world_axes.visible = False
-        server.gui.configure_theme(control_width="large", dark_mode=True, show_logo=False)
+        server.gui.configure_theme(
+            control_width="large", dark_mode=True, show_logo=False, show_share_button=False
+        )
         self.static: list = []
         self.true_path = GrowingPath(server, "/well/true", C_TRUE, 4.0)
         self.est_path = GrowingPath(server, "/well/estimated", C_EST, 3.0)
@@ -486,49 +492,121 @@ class Scene:
         if sc.name in self.d_scen.options:
             self.d_scen.value = sc.name
 
+    def may_control(self, client_id: int | None) -> bool:
+        """May this Viser client press the panel's buttons? (The token, when one is needed.)"""
+        if not self.access.token_required:
+            return True
+        return client_id is not None and client_id in self.unlocked
+
+    def unlock(self, client_id: int, token: str) -> bool:
+        """A tab presents the token: True (and its buttons work) when it is the right one."""
+        ok = self.access.token_required and self.access.token_ok(token.strip())
+        if ok:
+            self.unlocked.add(client_id)
+        return ok
+
+    def _guard_panel(self) -> None:
+        """With a control token, each browser tab unlocks the panel by entering it once."""
+        if not self.access.token_required:
+            return
+
+        @self.server.on_client_connect
+        def _(client) -> None:
+            with client.gui.add_folder("Control token", order=-1.0):
+                field = client.gui.add_text("Token", "", hint="needed to press the buttons")
+                button = client.gui.add_button("Unlock controls", icon=viser.Icon.LOCK_OPEN)
+
+            @button.on_click
+            def _(event) -> None:
+                ok = self.unlock(client.client_id, field.value)
+                field.value = ""
+                client.add_notification(
+                    "Controls unlocked" if ok else "Unlock: refused",
+                    "this tab may now control the rig" if ok else "token: wrong control token",
+                    auto_close_seconds=4.0,
+                    color="green" if ok else "red",
+                )
+
+        @self.server.on_client_disconnect
+        def _(client) -> None:
+            self.unlocked.discard(client.client_id)
+
     def _wire_callbacks(self) -> None:
         s = self.session
+        self._guard_panel()
+        locked = ActionResult(
+            False, 401, "token: this tab has not presented the control token (Control token)"
+        )
 
         def report(event, what: str, res) -> None:
-            if event.client is None:
+            """Notify the clicking tab of an action's outcome; never waits for the session
+            (a Future is reported when it resolves, from whichever thread resolves it)."""
+            client = event.client
+            if client is None:
                 return
-            if not hasattr(res, "ok"):  # a Future from rebuild()
-                res = res.result(60)
-            event.client.add_notification(
+            if isinstance(res, concurrent.futures.Future):
+                res.add_done_callback(lambda fut: report(event, what, fut.result()))
+                return
+            client.add_notification(
                 what if res.ok else f"{what}: refused",
                 res.message,
                 auto_close_seconds=4.0,
                 color="green" if res.ok else "red",
             )
 
+        def control(register):
+            """Register a callback that runs only for a client allowed to control the rig.
+
+            Server-side assignments (the session thread keeping the slider in step with the
+            speed) call the callbacks too, with no client: those are not user actions and are
+            ignored, so a callback never runs an action on the session thread."""
+
+            def deco(fn):
+                def guarded(event) -> None:
+                    client = getattr(event, "client", None)
+                    if client is None:
+                        return
+                    if not self.may_control(client.client_id):
+                        report(event, "Refused", locked)
+                        return
+                    fn(event)
+
+                register(guarded)
+                return fn
+
+            return deco
+
         def act(handle, what: str, kind: str, **kw):
-            @handle.on_click
+            @control(handle.on_click)
             def _(event) -> None:
-                report(event, what, s.call(kind, **kw))
+                report(event, what, s.submit(kind, **kw))
 
         act(self.b_start, "Start", "start")
         act(self.b_pause, "Pause", "pause")
         act(self.b_resume, "Resume", "resume")
         act(self.b_jam, "Jam drilling", "jam")
 
-        @self.b_reset.on_click
+        @control(self.b_reset.on_click)
         def _(event) -> None:
             report(event, "Reset", s.rebuild(scenario=s.sc, what="reset"))
 
-        @self.s_speed.on_update
+        @control(self.s_speed.on_update)
         def _(event) -> None:
             if float(self.s_speed.value) != s.speed:
-                res = s.call("speed", speed=float(self.s_speed.value))
-                if not res.ok:
-                    report(event, "Speed", res)
+                fut = s.submit("speed", speed=float(self.s_speed.value))
+                fut.add_done_callback(
+                    lambda f: None if f.result().ok else report(event, "Speed", f.result())
+                )
 
-        @self.b_bent.on_click
+        @control(self.b_bent.on_click)
         def _(event) -> None:
             report(
-                event, "Bent angle", s.call("bent_angle", bent_angle_deg=float(self.d_bent.value))
+                event,
+                "Bent angle",
+                s.submit("bent_angle", bent_angle_deg=float(self.d_bent.value)),
             )
 
-        @self.b_ctrl.on_click
+        @control(self.b_ctrl.on_click)
         def _(event) -> None:
             report(
                 event,
@@ -536,7 +614,7 @@ class Scene:
                 s.rebuild({"controller": {"kind": self.d_ctrl.value}}, what="controller"),
             )
 
-        @self.b_path.on_click
+        @control(self.b_path.on_click)
         def _(event) -> None:
             report(
                 event,
@@ -544,7 +622,7 @@ class Scene:
                 s.rebuild({"path": {"method": self.d_path.value}}, what="path"),
             )
 
-        @self.b_targets.on_click
+        @control(self.b_targets.on_click)
         def _(event) -> None:
             try:
                 targets = json.loads(self.t_targets.value)
@@ -553,7 +631,7 @@ class Scene:
                 return
             report(event, "Targets", s.rebuild({"targets": targets}, what="targets"))
 
-        @self.b_scen.on_click
+        @control(self.b_scen.on_click)
         def _(event) -> None:
             path = bundled_scenarios().get(self.d_scen.value)
             if path is None:
@@ -578,7 +656,8 @@ class Scene:
             f"{f.reason}\n\n"
             f"**t** {f.t_s:7.1f} s · **run** {status['state']} · ×{status['speed']:g}"
             f" (achieved ×{achieved:.0f})\n\n"
-            f"**MD** {f.est_md_m:.3f} m · **TVD** {f.est_pos_i[2]:.3f} m · "
+            f"**bit MD** {f.est_bit_md_m:.3f} m · **hole MD** {f.est_md_m:.3f} m · "
+            f"**hole TVD** {f.est_pos_i[2]:.3f} m · "
             f"**inc** {math.degrees(f.est_inc_rad):.1f}° · **az** {math.degrees(f.est_az_rad):.1f}°\n\n"
             f"**bent angle** {status['bent_angle_deg']:g}° · **{status['controller']}** + "
             f"**{status['path_method']}** · {status['scenario']} (seed {status['seed']})"

@@ -26,6 +26,16 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from server.riglink.jsonlines import measurement_schema
+from server.riglink.status import LinkStatus
+from sim_core.config import (
+    MAX_NAME_CHARS,
+    MAX_SCENARIO_FILE_BYTES,
+    MAX_SEED,
+    MAX_TARGETS,
+    ControllerConfig,
+    PathConfig,
+)
 from sim_core.guidance import TargetGuidance
 from sim_core.supervisor import DRILLING_MODES, END_MODES, HOISTING_MODES, Mode
 from sim_core.telemetry import Frame
@@ -245,6 +255,13 @@ class RunStatus(BaseModel):
     demo: bool = Field(description="demo switch: bent angle may change at any time")
     loop: bool = Field(description="start the next run (next seed) when one finishes")
     error: str | None = None
+    source: str = Field(
+        "simulation",
+        description="where the measurements come from: "
+        "'simulation', or 'rig <url>' when mirroring a connected rig",
+    )
+    mirror: LinkStatus | None = Field(None, description="the rig link's status (mirror mode)")
+    recording: str | None = Field(None, description="the SQLite file this run is recorded to")
 
 
 class LiveState(BaseModel):
@@ -278,7 +295,13 @@ class FramesPage(BaseModel):
 
 # ----------------------------------------------------------------------------- request bodies
 class _Body(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # strict: `{"speed": true}` or `{"start": 0}` is an error, not a number or a bool; extra
+    # fields are errors; every bound the validation applies is in the JSON Schema too
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class NoFields(_Body):
+    """The body of an action without fields: `{}` (actions take JSON only; see README)."""
 
 
 class SpeedBody(_Body):
@@ -286,34 +309,88 @@ class SpeedBody(_Body):
 
 
 class BentAngleBody(_Body):
-    bent_angle_deg: float = Field(gt=0.0, description="one of the scenario's available bent subs")
-
-
-class TargetsBody(_Body):
-    targets: list[list[float]] = Field(
-        min_length=1, description="[[x, y, z], …] in {I} (north, east, down), metres"
+    bent_angle_deg: float = Field(
+        gt=0.0, le=15.0, description="one of the scenario's available bent subs, deg"
     )
 
 
+Point3 = Annotated[
+    list[Annotated[float, Field(allow_inf_nan=False)]],
+    Field(min_length=3, max_length=3, description="[x, y, z], m"),
+]
+
+
+class TargetsBody(_Body):
+    targets: list[Point3] = Field(
+        min_length=1,
+        max_length=MAX_TARGETS,
+        description="[[x, y, z], …] in {I} (north, east, down), metres, by increasing depth",
+    )
+
+
+# the names a scenario accepts, held once in the scenario models
+ControllerKind = ControllerConfig.model_fields["kind"].annotation
+PathMethod = PathConfig.model_fields["method"].annotation
+
+
 class ControllerBody(_Body):
-    kind: str = Field(description="directional controller, see GET /api/scenario `available`")
+    kind: ControllerKind = Field(  # type: ignore[valid-type]
+        description="directional controller (GET /api/scenario `available` lists those usable)"
+    )
 
 
 class PathMethodBody(_Body):
-    method: str = Field(description="reference path method, see GET /api/scenario `available`")
+    method: PathMethod = Field(  # type: ignore[valid-type]
+        description="reference path method, see GET /api/scenario `available`"
+    )
 
 
 class ResetBody(_Body):
-    seed: int | None = Field(None, description="noise seed for the new run (default: keep)")
+    seed: int | None = Field(
+        None, ge=0, le=MAX_SEED, description="noise seed for the new run (default: keep)"
+    )
     start: bool = Field(True, description="start the new run at once")
 
 
 class ScenarioBody(_Body):
     """Exactly one of: a bundled scenario's name, a scenario as JSON, a scenario as YAML text."""
 
-    name: str | None = Field(None, description="bundled scenario, e.g. 's3-jam'")
-    scenario: dict | None = Field(None, description="scenario fields as in a scenario file")
-    yaml: str | None = Field(None, description="a scenario file's text")
+    model_config = ConfigDict(
+        json_schema_extra={
+            "oneOf": [{"required": ["name"]}, {"required": ["scenario"]}, {"required": ["yaml"]}]
+        }
+    )
+
+    # not nullable: a field given is the one meant (exactly one of the three, says `oneOf`)
+    name: str = Field(
+        None,  # type: ignore[assignment]
+        min_length=1,
+        max_length=MAX_NAME_CHARS,
+        description="bundled scenario, e.g. 's3-jam' (404 when there is none of that name)",
+    )
+    scenario: dict = Field(None, description="scenario fields as in a scenario file")  # type: ignore[assignment]
+    yaml: str = Field(
+        None,  # type: ignore[assignment]
+        max_length=MAX_SCENARIO_FILE_BYTES,
+        description="a scenario file's text",
+    )
+
+
+class FieldError(BaseModel):
+    loc: list[str | int] = Field(description="where: 'body' or 'query', then the field path")
+    msg: str
+    type: str
+
+
+class ErrorReply(BaseModel):
+    """A refused request. `detail` says what was wrong, naming the field; a refused action
+    also carries `message` and the run's `status`, a validation error its `errors`."""
+
+    ok: Literal[False] = False
+    detail: str = Field(description="what was wrong, naming the field")
+    message: str | None = None
+    status: RunStatus | None = None
+    errors: list[FieldError] | None = Field(None, description="each invalid field (422)")
 
 
 class ActionReply(BaseModel):
@@ -330,4 +407,5 @@ def json_schemas() -> dict:
         "frame": FrameWire.model_json_schema(),
         "guidance": TargetGuidanceWire.model_json_schema(),
         "live_state": LiveState.model_json_schema(),
+        "measurement": measurement_schema(),
     }

@@ -19,7 +19,7 @@ const NEEDS = {
   live_state: ["seq", "t_s", "mode", "reason", "status", "alarms", "tool_face", "guidance",
     "recent_transitions", "frame"],
   frame: ["wob_n", "est_rop_m_s", "td_rpm", "td_torque_nm", "hm_pos_m", "est_bit_md_m",
-    "est_md_m", "est_pos_i", "on_bottom", "est_inc_rad", "est_az_rad", "slide_fraction"],
+    "est_md_m", "est_pos_i", "est_bit_pos_i", "on_bottom", "est_inc_rad", "est_az_rad", "slide_fraction"],
   guidance: ["index", "dls_required_deg_m", "bha_dls_rad_m", "distance_3d_m",
     "distance_across_m", "azimuth_to_target_rad", "tool_face_rad", "tool_face_mode",
     "reachable", "remaining"],
@@ -112,6 +112,13 @@ function render(st) {
   setText("run-state", s.state);
   setText("run-speed", `×${s.speed} (achieved ×${fmt(s.achieved_speed, 0)})`);
   setText("scenario", `${s.scenario} · seed ${s.seed} · ${s.controller} + ${s.path_method}`);
+  if (s.mirror) {  // mirroring a connected rig: which one, and its link's health
+    const m = s.mirror;
+    setText("run-state", `MIRROR ${m.url}`);
+    setText("run-speed", `${m.connected ? "connected" : "not connected"} · last sample `
+      + `${m.age_s === null ? "—" : fmt(m.age_s, 1) + " s ago"} · ${fmt(m.rate_hz, 1)}/s · `
+      + `${m.rejected} rejected · ${m.dropped} dropped`);
+  }
   if (f) {
     setText("wob", fmt(f.wob_n, 1));
     setText("rop", fmt(f.est_rop_m_s * 6000, 2));
@@ -119,10 +126,8 @@ function render(st) {
     setText("torque", fmt(f.td_torque_nm, 2));
     setText("hm", fmt(f.hm_pos_m * 100, 1));
     setText("md", fmt(f.est_bit_md_m, 3));
-    // est_pos_i is the bit on bottom; off bottom it stays at the hole bottom (the bit is above
-    // it), so the tile then says what it shows.
-    setText("tvd-label", f.on_bottom ? "Bit depth TVD" : "Hole depth TVD");
-    setText("tvd", fmt(f.est_pos_i ? f.est_pos_i[2] : null, 3));
+    // the bit's TVD now: off bottom the twin places it up the hole from the hole bottom
+    setText("tvd", fmt(f.est_bit_pos_i ? f.est_bit_pos_i[2] : null, 3));
     setText("hole-md", fmt(f.est_md_m, 3));
     setText("inc", deg(f.est_inc_rad));
     setText("azi", f.est_inc_rad > 0.002 ? fmt(deg360(f.est_az_rad), 1) : "—");
@@ -265,6 +270,25 @@ setInterval(() => {
 }, 1000);
 
 // ------------------------------------------------------------------ actions
+// The control token (needed when the service listens beyond loopback): from ?token=… in the
+// address, else asked for once when an action is refused with 401; kept for this tab only.
+function controlToken() {
+  const fromUrl = new URLSearchParams(location.search).get("token");
+  if (fromUrl) sessionStorage.setItem("drilltwin-token", fromUrl);
+  return sessionStorage.getItem("drilltwin-token") || "";
+}
+
+async function sendAction(path, body) {
+  const headers = { "Content-Type": "application/json" };
+  const token = controlToken();
+  if (token) headers.Authorization = `Bearer ${token}`;
+  return fetch(`/api/actions/${path}`, {
+    method: "POST",
+    headers,
+    body: JSON.stringify(body === undefined ? {} : body),
+  });
+}
+
 function showToast(text, good) {
   const toast = $("toast");
   toast.textContent = text;
@@ -280,11 +304,14 @@ function showToast(text, good) {
 // reply's JSON, or null when there was no answer.
 async function post(path, body) {
   try {
-    const r = await fetch(`/api/actions/${path}`, {
-      method: "POST",
-      headers: { "Content-Type": "application/json" },
-      body: body === undefined ? undefined : JSON.stringify(body),
-    });
+    let r = await sendAction(path, body);
+    if (r.status === 401) {
+      const given = window.prompt("Control token (printed when drilltwin serve started):");
+      if (given) {
+        sessionStorage.setItem("drilltwin-token", given.trim());
+        r = await sendAction(path, body);
+      }
+    }
     const j = await r.json();
     showToast(r.ok ? j.message : `refused: ${j.detail || j.message}`, r.ok);
     if (j.status) renderControls(j.status);

@@ -10,6 +10,8 @@ import httpx
 from server.schema import LiveState
 from tests.server.conftest import wait_for
 
+JSON = {"content-type": "application/json"}
+
 
 def state(c: httpx.Client) -> dict:
     r = c.get("/api/state")
@@ -25,7 +27,8 @@ def assert_stepping(c: httpx.Client) -> None:
 
 
 def post(c: httpx.Client, path: str, body=None) -> httpx.Response:
-    return c.post(f"/api/actions/{path}", json=body)
+    """An action as the page sends it: JSON, `{}` for actions without fields."""
+    return c.post(f"/api/actions/{path}", json={} if body is None else body)
 
 
 # ----------------------------------------------------------------------------- reads
@@ -158,7 +161,7 @@ def test_targets_outside_the_envelope(client):
     r = post(client, "targets", {"targets": [[0.5, 0.0, 0.2], [0.6, 0.0, 0.5]]})
     assert r.status_code == 422
     msg = r.json()["detail"]
-    assert "envelope" in msg and "targets[0]" in msg
+    assert "envelope" in msg and "target 1" in msg
     r = post(client, "targets", {"targets": [[0.0, 0.0]]})
     assert r.status_code == 422 and "targets" in r.json()["detail"]
     r = post(client, "targets", {"targets": []})
@@ -178,7 +181,7 @@ def test_unknown_controller_and_path_method(client):
 
 def test_bad_scenarios(client):
     r = post(client, "scenario", {"name": "nope"})
-    assert r.status_code == 422 and "name" in r.json()["detail"]
+    assert r.status_code == 404 and "name" in r.json()["detail"]
     r = post(client, "scenario", {})
     assert r.status_code == 422 and "exactly one" in r.json()["detail"]
     r = post(client, "scenario", {"scenario": {"targets": [[0, 0, 0.3]], "bha": {"bent": 5}}})
@@ -187,7 +190,7 @@ def test_bad_scenarios(client):
     assert r.status_code == 422 and "yaml" in r.json()["detail"]
     r = post(client, "bent-angle", {"bent_angle_deg": 7.0})
     assert r.status_code == 422 and "bent_angle_deg" in r.json()["detail"]
-    assert client.post("/api/actions/warp").status_code == 404
+    assert client.post("/api/actions/warp", headers=JSON).status_code == 404
     assert_stepping(client)
 
 
@@ -206,12 +209,17 @@ def test_start_pause_resume_conflicts(client):
 
 # ----------------------------------------------------------------------------- actions
 def test_jam_drilling_runs_the_safety_sequence_and_recovers(fresh):
-    _, c = fresh(speed=100.0)
-    assert post(c, "jam").status_code == 409  # tagging rock: not drilling yet
-    wait_for(
-        lambda: state(c)["frame"]["on_bottom"] and state(c)["mode"] == "VERTICAL_DRILLING",
-        what="vertical drilling",
-    )
+    _, c = fresh(speed=100.0, autostart=False)
+    assert post(c, "jam").status_code == 409  # not started: not drilling
+    assert post(c, "start").status_code == 200
+
+    def drilling():
+        s = state(c)
+        return (
+            s["frame"] is not None and s["frame"]["on_bottom"] and s["mode"] == "VERTICAL_DRILLING"
+        )
+
+    wait_for(drilling, what="vertical drilling")
     wait_for(lambda: post(c, "jam").status_code == 200, what="jam accepted")
 
     def safety_seen():
