@@ -7,6 +7,7 @@ import os
 import re
 import shutil
 import subprocess
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -38,6 +39,17 @@ def test_readme_says_browser_tests_need_debian_chromium():
     assert "Debian's Chromium" in text and "apt-get install chromium" in text
 
 
+def _wheelhouse_for_these_dependencies() -> Path | None:
+    """The Docker test's wheelhouse when it holds exactly this pyproject's dependencies (an
+    older one lacks a dependency added since: then pip goes to the index)."""
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    wanted = "\n".join(["setuptools>=68", "wheel", *deps])
+    for done in CACHE.glob("wheelhouse-*/complete"):
+        if done.read_text() == wanted:
+            return done.parent
+    return None
+
+
 @pytest.mark.slow
 def test_first_command_installs_and_runs(tmp_path):
     """Command 1 for real in a copy of the checkout (serve → --version so that it ends);
@@ -54,9 +66,9 @@ def test_first_command_installs_and_runs(tmp_path):
     for name in ("sim_core", "server", "web", "scenarios"):
         shutil.copytree(ROOT / name, work / name, ignore=shutil.ignore_patterns("__pycache__"))
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    wheels = sorted(CACHE.glob("wheelhouse-*/complete"))
-    if wheels:
-        env |= {"PIP_NO_INDEX": "1", "PIP_FIND_LINKS": str(wheels[-1].parent)}
+    wheels = _wheelhouse_for_these_dependencies()
+    if wheels is not None:
+        env |= {"PIP_NO_INDEX": "1", "PIP_FIND_LINKS": str(wheels)}
     cmd = quick_start_commands()[0].replace("drilltwin serve", "drilltwin --version")
     got = subprocess.run(
         ["bash", "-c", cmd], cwd=work, env=env, capture_output=True, text=True, timeout=1200

@@ -34,13 +34,34 @@ function fmt(v, d = 4) {
   return v === null || v === undefined ? "—" : Number(v).toFixed(d);
 }
 
-async function api(method, url, body) {
+// The control token, as on the rig-floor page: from ?token=… in the address or this tab's
+// storage, else asked for once when the service refuses a change with 401.
+function controlToken() {
+  const fromUrl = new URLSearchParams(location.search).get("token");
+  if (fromUrl) sessionStorage.setItem("drilltwin-token", fromUrl);
+  return sessionStorage.getItem("drilltwin-token") || "";
+}
+
+async function send(method, url, body) {
   const opt = { method, headers: {} };
-  if (body !== undefined) {
+  const token = controlToken();
+  if (token) opt.headers.Authorization = `Bearer ${token}`;
+  if (body !== undefined || method === "POST") {
     opt.headers["content-type"] = "application/json";
-    opt.body = JSON.stringify(body);
+    opt.body = JSON.stringify(body === undefined ? {} : body);
   }
-  const r = await fetch(url, opt);
+  return fetch(url, opt);
+}
+
+async function api(method, url, body) {
+  let r = await send(method, url, body);
+  if (r.status === 401) {
+    const given = window.prompt("Control token (printed when drilltwin serve started):");
+    if (given) {
+      sessionStorage.setItem("drilltwin-token", given.trim());
+      r = await send(method, url, body);
+    }
+  }
   let data = null;
   try { data = await r.json(); } catch (e) { data = null; }
   if (!r.ok) throw new Error((data && data.detail) || `${method} ${url}: HTTP ${r.status}`);
