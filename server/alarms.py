@@ -9,16 +9,12 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from sim_core.config import Scenario, drillstring_limits
-from sim_core.frames import rot_i_body, tangent_from_inclination_azimuth
+from sim_core.frames import BEND_BODY, rot_i_body, tangent_from_inclination_azimuth
 from sim_core.guidance import tool_face_gravity, tool_face_magnetic
 from sim_core.mechanics import LoadCheck, horizontal_displacement_m
 from sim_core.supervisor import DRILLING_MODES
 from sim_core.telemetry import Frame
-
-_BEND_BODY = np.array([0.0, 0.0, -1.0])  # bit direction R·Ry(α)·x bends towards body −z
 
 
 def next_guidance(frame: Frame):
@@ -31,7 +27,7 @@ def tool_face(frame: Frame) -> dict | None:
     g = next_guidance(frame)
     mode = g.tool_face_mode if g is not None else "magnetic"
     phi, theta, psi = (float(a) for a in frame.est_euler)
-    bend_i = rot_i_body(phi, theta, psi) @ _BEND_BODY
+    bend_i = rot_i_body(phi, theta, psi) @ BEND_BODY
     if mode == "gravity":
         t_i = tangent_from_inclination_azimuth(frame.est_inc_rad, frame.est_az_rad)
         now = tool_face_gravity(t_i, bend_i)

@@ -25,6 +25,7 @@ import numpy as np
 from sim_core.backend import MATH
 
 TWO_PI = 2.0 * math.pi
+BEND_BODY = np.array([0.0, 0.0, -1.0])  # the bend in the body frame: R·Ry(α)·x bends to −z
 
 
 # ----------------------------------------------------------------------------- {I} ↔ {Ic}

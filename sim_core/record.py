@@ -149,13 +149,7 @@ class RunRecorder:
             "finished": final_mode == Mode.FINISHED.value,
             "terminated": terminated,
             "truncated": truncated,
-            "end": "finished"
-            if final_mode == Mode.FINISHED.value
-            else "aborted"
-            if terminated
-            else "time limit"
-            if truncated
-            else "running",
+            "end": run_end(final_mode, terminated, truncated),
             "final_mode": final_mode,
             "score_actual": float(sum(err_a)) if err_a else None,
             "score_estimated": float(sum(err_e)) if err_e else None,
@@ -224,6 +218,15 @@ class RunRecorder:
             if len(true_path_i):
                 out["bit_error_actual_m"] = float(np.linalg.norm(p - true_path_i[-1]))
         return out
+
+
+def run_end(final_mode: str, terminated: bool, truncated: bool) -> str:
+    """How the run stands: finished, aborted, stopped at the time limit, or still running."""
+    if final_mode == Mode.FINISHED.value:
+        return "finished"
+    if terminated:
+        return "aborted"
+    return "time limit" if truncated else "running"
 
 
 def hole_tangent_i(frame: Frame) -> np.ndarray:

@@ -25,6 +25,7 @@ import numpy as np
 
 from sim_core.guidance import TargetGuidance
 from sim_core.hit_probability import TargetHit
+from sim_core.sensors import Measurement
 from sim_core.supervisor import Transition
 from sim_core.survey_mode import SurveyRecord
 
@@ -212,6 +213,14 @@ class Frame:
     def row(self) -> dict:
         """The Frame as one flat time-series row (see `flatten`)."""
         return flatten(self)
+
+
+#: The Measurement's scalar readings a Frame carries under the same names.
+MEASURED_FIELDS = tuple(
+    f.name
+    for f in dataclasses.fields(Measurement)
+    if f.name != "t_s" and f.name in {g.name for g in dataclasses.fields(Frame)}
+)
 
 
 # ----------------------------------------------------------------------------- one flattening rule

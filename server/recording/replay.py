@@ -12,18 +12,7 @@ from server.recording.store import Recording
 from server.riglink.link import RefusedAction
 from sim_core.plant import Command
 from sim_core.sensors import Measurement
-
-MEASURED = (
-    "hm_pos_m",
-    "hm_rpm",
-    "td_rpm",
-    "td_angle_rad",
-    "td_torque_nm",
-    "wob_n",
-    "imu_phi",
-    "imu_theta",
-    "imu_psi",
-)
+from sim_core.telemetry import MEASURED_FIELDS
 
 
 class FrameReplay:
@@ -96,7 +85,7 @@ class ReplaySource:
         samples = [m for _, m in recording.samples()] if use == "samples" else []
         if not samples:
             samples = [
-                Measurement(t_s=f.t_s, **{k: getattr(f, k) for k in MEASURED})
+                Measurement(t_s=f.t_s, **{k: getattr(f, k) for k in MEASURED_FIELDS})
                 for f in recording.frames()
             ]
         if not samples:

@@ -34,20 +34,9 @@ from server.riglink.mapping import RigMapping, SignalEncoder
 from sim_core.config import Scenario
 from sim_core.frames import body_axis_i, inclination_azimuth
 from sim_core.sensors import Measurement
-from sim_core.telemetry import Frame
+from sim_core.telemetry import MEASURED_FIELDS, Frame
 from sim_core.twin import Twin
 
-MEASURED_FIELDS = (
-    "hm_pos_m",
-    "hm_rpm",
-    "td_rpm",
-    "td_angle_rad",
-    "td_torque_nm",
-    "wob_n",
-    "imu_phi",
-    "imu_theta",
-    "imu_psi",
-)
 OUT_OF_RANGE_WOB_N = -9999.0e3  # −9999 kN, the value an EDR sends for "no reading"
 
 

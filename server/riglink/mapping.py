@@ -34,6 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from server.riglink.signals import REQUIRED, SIGNALS, canonical_unit
 from sim_core.frames import (
+    BEND_BODY,
     inclination_azimuth,
     inertial_to_control,
     roll_for_bend_direction,
@@ -155,9 +156,6 @@ def unit_factor(unit: str) -> float:
     if u not in TO_SI:
         raise MappingError(f"unknown unit '{unit}' (known: {', '.join(sorted(TO_SI))})")
     return TO_SI[u]
-
-
-BEND_BODY = np.array([0.0, 0.0, -1.0])  # the bend's direction in the body frame at roll 0
 
 
 def tool_faces(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
