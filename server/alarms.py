@@ -49,6 +49,46 @@ def tool_face(frame: Frame) -> dict | None:
     }
 
 
+SHADOW_LABELS = {"wob": "WOB", "inc": "inclination", "az": "azimuth", "depth": "depth"}
+
+
+def shadow_thresholds(sc: Scenario) -> dict[str, dict]:
+    """Shadow mode's thresholds in display units (the alarm reads each residual's mean)."""
+    c = sc.shadow
+    return {
+        "wob": {"threshold": c.wob_threshold_n, "unit": "N"},
+        "inc": {"threshold": c.inc_threshold_deg, "unit": "°"},
+        "az": {"threshold": c.az_threshold_deg, "unit": "° × sin(inc)"},
+        "depth": {"threshold": c.depth_threshold_m * 100.0, "unit": "cm"},
+        "window_s": c.window_s,
+        "horizon_s": c.horizon_s,
+    }
+
+
+def shadow_alarms(frame: Frame, sc: Scenario) -> list[dict]:
+    """One alarm per residual past its threshold: model mismatch or a sensor fault."""
+    sh = frame.shadow
+    if sh is None:
+        return []
+    lim = shadow_thresholds(sc)
+    now = {
+        "wob": sh.mean_wob_n,
+        "inc": math.degrees(sh.mean_inc_rad),
+        "az": math.degrees(sh.mean_az_rad) * math.sin(sh.pred_inc_rad),
+        "depth": sh.mean_depth_m * 100.0,
+    }
+    return [
+        {
+            "level": "alarm",
+            "code": f"shadow_{k}",
+            "message": f"model mismatch or sensor fault: {SHADOW_LABELS[k]} residual "
+            f"{now[k]:+.3g} {lim[k]['unit']} (mean over {lim['window_s']:g} s) past "
+            f"{lim[k]['threshold']:g}",
+        }
+        for k in sh.alarms
+    ]
+
+
 def pipe_load_checks(frame: Frame, sc: Scenario) -> tuple[LoadCheck, LoadCheck]:
     """The Frame's measured WOB and TD torque against the pipe's buckling and twist-off limits
     (twist-off at the estimated bit's horizontal displacement)."""
@@ -110,6 +150,7 @@ def alarms(
             )
         if frame.fallback:
             add("warning", "fallback", "controller fell back to the directional PID")
+        out.extend(shadow_alarms(frame, sc))
     if behind and run_state == "running":
         add(
             "warning",

@@ -674,6 +674,7 @@ class Session:
             "source": info.source,
             "mirror": None if self.link is None else self.link.status().as_dict(),
             "recording": None if self.recorder is None else str(self.recorder.path),
+            "shadow": alarm_rules.shadow_thresholds(self.sc) if self.sc.shadow.enabled else None,
         }
 
     def _publish(self) -> None:

@@ -549,6 +549,37 @@ class EnvelopeConfig(_Strict):
     enforce: bool = True
 
 
+class ShadowConfig(_Strict):
+    """Shadow mode (`sim_core.shadow`): the model predicts alongside the rig from the commands it
+    acts on; residuals (measured − predicted) past a threshold raise "model mismatch or sensor
+    fault". Defaults from healthy S3 runs with full noise (README "Mirror a rig")."""
+
+    enabled: bool = Field(True, description="run the shadow model (not in headless runs)")
+    horizon_s: float = Field(
+        10.0, ge=0.5, le=3600.0, description="re-anchor the model to the measurements every, s"
+    )
+    window_s: float = Field(
+        1.0, ge=0.1, le=60.0, description="the alarm reads the residual's mean over this, s"
+    )
+    persist_s: float = Field(
+        0.5, ge=0.0, le=60.0, description="mean past its threshold this long → alarm, s"
+    )
+    wob_threshold_n: float = Field(40.0, gt=0.0, le=1.0e6, description="WOB residual, N")
+    inc_threshold_deg: float = Field(1.0, gt=0.0, le=180.0, description="inclination residual, °")
+    az_threshold_deg: float = Field(
+        1.0,
+        gt=0.0,
+        le=180.0,
+        description="azimuth residual × sin(inclination) (the axis's sideways error), °",
+    )
+    az_min_inc_deg: float = Field(
+        5.0, ge=0.0, le=90.0, description="the azimuth residual is alarmed above this inclination"
+    )
+    depth_threshold_m: float = Field(
+        0.005, gt=0.0, le=100.0, description="string-position (depth) residual, m"
+    )
+
+
 class Scenario(_Strict):
     """One run of the twin, fully defined (reproducible from this and the seed)."""
 
@@ -574,6 +605,7 @@ class Scenario(_Strict):
     events: list[Event] = Field(default_factory=list, max_length=MAX_EVENTS)
     envelope: EnvelopeConfig = EnvelopeConfig()
     drillstring: DrillStringConfig = DrillStringConfig()
+    shadow: ShadowConfig = ShadowConfig()
 
     @field_validator("targets")
     @classmethod

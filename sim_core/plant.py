@@ -110,6 +110,25 @@ class Plant:
         """The model parameters now (read from the twin's one store)."""
         return self.store.params
 
+    def anchor(
+        self,
+        t_s: float,
+        x: np.ndarray,
+        p_hm_m: float,
+        l_drilled_m: float,
+        td_rpm: float,
+        hm_rpm: float,
+    ) -> None:
+        """Put the plant in a given state (a shadow model re-anchored to a rig's measurements):
+        time s, state x (the load cell's P_wob is set from p_hm and l_drilled), motor speeds RPM.
+        The downhole motor's spin-up and a jam are left as they are."""
+        self.t = t_s
+        self.x = np.array(x, dtype=float)
+        self.p_hm, self.l_drilled = p_hm_m, l_drilled_m
+        self.x[6] = load_cell_wob(p_hm_m, l_drilled_m, self.params)
+        self.td_rpm, self.hm_rpm = td_rpm, hm_rpm
+        self.on_bottom = p_hm_m > l_drilled_m
+
     def jam(self) -> None:
         """Stall the downhole motor: ROP is 0 until the bit is picked up off bottom."""
         self.jammed = True

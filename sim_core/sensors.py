@@ -112,6 +112,9 @@ class Measurement:
     acc_b: np.ndarray | None = None  # physical mode raw vectors, body frame
     mag_b: np.ndarray | None = None
     gyro_b: np.ndarray | None = None
+    # what a connected rig reports acting on (its set-points); None where it reports none
+    sp_td_rpm: float | None = None  # top-drive speed set-point, RPM
+    sp_hm_rpm: float | None = None  # hoisting-motor speed set-point, RPM (block velocity / k_hm)
 
 
 class IMU:

@@ -71,6 +71,40 @@ class TruthRecord:
     jammed: bool = doc("the downhole motor is stalled (jam drilling)")
 
 
+SHADOW_SIGNALS = ("wob", "inc", "az", "depth")  # the residuals of shadow mode, in this order
+
+
+@dataclass(slots=True)
+class ShadowRecord:
+    """Shadow mode at the tick (`sim_core.shadow`): the model's prediction from the commands the
+    rig acts on, and the residuals measured − predicted."""
+
+    inputs: str = doc(
+        "what drove the model: 'setpoints' the rig reports, the twin's own 'commands' (a rig "
+        "that follows them) or the 'measured' motor speeds"
+    )
+    td_rpm_in: float = doc("top-drive speed the model was driven with this tick, RPM")
+    hm_rpm_in: float = doc("hoisting-motor speed the model was driven with this tick, RPM")
+    since_anchor_s: float = doc("time since the model was re-anchored to the measurements, s")
+    pred_wob_n: float = doc("predicted weight on bit, N")
+    pred_inc_rad: float = doc("predicted tool-axis inclination as the IMU would read it, rad")
+    pred_az_rad: float = doc("predicted tool-axis azimuth as the IMU would read it, rad")
+    pred_depth_m: float = doc("predicted string position (hoisting motor), m MD, down positive")
+    res_wob_n: float = doc("WOB residual, measured − predicted, N")
+    res_inc_rad: float = doc("inclination residual, measured − predicted, rad")
+    res_az_rad: float = doc("azimuth residual, measured − predicted, wrapped to ±π, rad")
+    res_depth_m: float = doc("string-position residual, measured − predicted, m")
+    mean_wob_n: float = doc("WOB residual's mean over the alarm window, N")
+    mean_inc_rad: float = doc("inclination residual's mean over the alarm window, rad")
+    mean_az_rad: float = doc("azimuth residual's mean over the alarm window, rad")
+    mean_depth_m: float = doc("string-position residual's mean over the alarm window, m")
+    alarms: list[str] = doc(
+        "residuals whose mean has been past its threshold for the persistence time "
+        "(of wob, inc, az, depth): model mismatch or a sensor fault",
+        default=[],
+    )
+
+
 @dataclass(slots=True)
 class TargetPassed:
     """Guidance recorded when the estimated bit passed a target's depth (TVD), for the targets
@@ -198,6 +232,10 @@ class Frame:
     truncated: bool = doc("stopped at the scenario's time limit before it ended", default=False)
     # the truth (simulation only)
     truth: TruthRecord | None = doc("simulated truth; null for a connected rig", default=None)
+    # shadow mode
+    shadow: ShadowRecord | None = doc(
+        "the model predicting alongside the rig and its residuals; null when off", default=None
+    )
     # events of this tick
     transitions: list[Transition] = doc("supervisor transitions during this tick", default=[])
     survey: SurveyRecord | None = doc("survey record booked during this tick", default=None)

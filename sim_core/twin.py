@@ -33,15 +33,16 @@ from sim_core.frames import inclination_azimuth
 from sim_core.model import ModelParams, ParamStore
 from sim_core.navigation import Fix, Navigation
 from sim_core.planning.reference import build_reference
-from sim_core.plant import PlantState
+from sim_core.plant import Command, PlantState
 from sim_core.record import RunInfo, RunRecorder, RunResult
 from sim_core.rig_floor import RigFloorGuidance
 from sim_core.scenario_events import ScenarioEvents
 from sim_core.sensors import Measurement
+from sim_core.shadow import ShadowModel
 from sim_core.sources import SimulatedRig, Source
 from sim_core.supervisor import END_MODES, Mode, Supervisor
 from sim_core.survey_mode import SurveyRecord, SurveyStage, sensor_offset_m
-from sim_core.telemetry import Frame, TargetPassed, TruthRecord, sym3_parts
+from sim_core.telemetry import Frame, ShadowRecord, TargetPassed, TruthRecord, sym3_parts
 
 
 class Twin:
@@ -86,6 +87,9 @@ class Twin:
         self.surveys = SurveyStage(scenario, self.store, self.estimator, self.targets_i)
         self.rig_floor = RigFloorGuidance(self.targets_i, self.store, scenario)
         self.events = ScenarioEvents(scenario.events)
+        self.shadow = ShadowModel(scenario, self.store) if scenario.shadow.enabled else None
+        # does the rig act on the twin's commands (the simulated rig; a link with control)?
+        self.follows_commands = source is None or bool(getattr(source, "follows_commands", False))
         self.reset(self.seed)
 
     @property
@@ -108,6 +112,8 @@ class Twin:
             part.reset()
         for part in (self.simple, self.directional, self.surveys, self.rig_floor, self.events):
             part.reset()
+        if self.shadow is not None:
+            self.shadow.reset()
         self.t = 0.0
         self.tick = 0
         self._n_transitions = 0
@@ -157,8 +163,10 @@ class Twin:
         mode = sup.step(self.t, m, est, want.orient_error(est))
         out, booked = self._control(mode, m, est, fix, want)
         frame = None
+        shadow = None
         if not headless:
             self.rig_floor.update(self.tick, est, fix, self.surveys.log)
+            shadow = self._shadow(m, est, out.command)
         if (
             not headless
             or booked is not None
@@ -166,18 +174,29 @@ class Twin:
             or out.fallback
             or len(sup.transitions) != self._n_transitions
         ):
-            frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
+            frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed, shadow)
         self._fire_events(float((est if truth is None else truth).x[0]))
         self.meas = self.source.step(out.command)
         self.t = self.meas.t_s
         self.tick += 1
         if self.done:  # the Frame tells how the run stands after its tick
             if frame is None:  # what it reads is as it was before the source stepped
-                frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
+                frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed, shadow)
             frame.terminated, frame.truncated = self.terminated, self.truncated
         if frame is not None:
             self.last_frame = frame
         return frame, fix
+
+    def _shadow(self, m: Measurement, est: Estimate, command: Command) -> ShadowRecord | None:
+        """Shadow mode: the model's prediction from what the rig acts on — the set-points it
+        reports, else the twin's command if the rig follows it, else its measured speeds."""
+        if self.shadow is None:
+            return None
+        if m.sp_td_rpm is not None and m.sp_hm_rpm is not None:
+            return self.shadow.step(m, est, Command(m.sp_td_rpm, m.sp_hm_rpm, True), "setpoints")
+        if self.follows_commands:
+            return self.shadow.step(m, est, command, "commands")
+        return self.shadow.step(m, est, Command(m.td_rpm, m.hm_rpm, True), "measured")
 
     def _control(
         self, mode: Mode, m: Measurement, est: Estimate, fix: Fix, want: Demand
@@ -220,6 +239,7 @@ class Twin:
         truth: PlantState | None,
         booked: SurveyRecord | None,
         passed: list[TargetPassed],
+        shadow: ShadowRecord | None = None,
     ) -> Frame:
         sup, params, floor = self.supervisor, self.store.params, self.rig_floor
         inc, az = inclination_azimuth(self.navigation.hole.v)
@@ -279,6 +299,7 @@ class Twin:
             survey_count=len(self.surveys.log),
             safety_count=sup.safety_count,
             truth=None if truth is None else truth_record(truth, fix.true_bit_i),
+            shadow=shadow,
             transitions=transitions,
             survey=booked,
             targets_passed=passed,

@@ -2,6 +2,7 @@
 
     drilltwin emulate-rig --protocol opcua|wits0|json [--port N] [--scenario F] [--seed S]
                           [--speed K] [--fault KIND ...] [--fault-every N] [--udp HOST:PORT]
+                          [--control]
 
 It prints the URL a link connects to (`drilltwin: rig emulator … serving URL`) and runs until
 interrupted (SIGINT/SIGTERM) or `--duration` seconds have passed.
@@ -49,6 +50,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     e.add_argument("--truth-log", help="write what was sent and the simulated truth (JSON lines)")
     e.add_argument("--duration", type=float, help="stop after this many seconds of wall time")
+    e.add_argument(
+        "--control",
+        action="store_true",
+        help="a client's set-points drive the rig (OPC UA set-point nodes writable; JSON command "
+        "lines) instead of the emulator's own controller",
+    )
     e.set_defaults(func=main)
     return e
 
@@ -82,7 +89,7 @@ def _publisher(args, mapping, port: int):
     if args.protocol == "opcua":
         from server.riglink.opcua import OpcUaRigServer
 
-        return OpcUaRigServer(mapping, args.host, port)
+        return OpcUaRigServer(mapping, args.host, port, control=args.control)
     if args.protocol == "wits0":
         from server.riglink.wits0 import Wits0Server
 
@@ -107,6 +114,8 @@ def main(args: argparse.Namespace) -> int:
         return _fail("--speed: must be between 0.1 and 200")
     if args.udp and args.protocol != "json":
         return _fail("--udp: only with --protocol json")
+    if args.control and args.protocol == "wits0":
+        return _fail("--control: WITS0 is a one-way feed; use --protocol opcua or json")
     port = args.port if args.port is not None else DEFAULT_PORTS[args.protocol]
     if not _port_free(args.host, port):
         return _fail(f"--port: {args.host}:{port} is already in use")
@@ -121,10 +130,12 @@ def main(args: argparse.Namespace) -> int:
         faults=plan,
         mapping=mapping,
         truth_log=args.truth_log,
+        control=args.control,
     )
 
     def ready() -> None:
         faults = f", faults {', '.join(plan.kinds)} every {plan.every}" if plan.kinds else ""
+        faults += ", driven by a client's set-points" if args.control else ""
         print(
             f"drilltwin: rig emulator '{sc.name}' (seed {emu.twin.seed}, ×{args.speed:g}{faults}) "
             f"serving {pub.url}",

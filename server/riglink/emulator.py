@@ -13,8 +13,20 @@ Faults (`FAULTS`), in turn, one every `fault_every` samples sent (a dropout paus
 - `nan`: WOB reads NaN in one sample;  `out_of_range`: WOB reads −9999 kN (the EDR null value);
 - `stuck`: every reading repeats the previous one for `stuck_samples` samples (time moves on);
 - `duplicate`: a sample is sent twice;  `out_of_order`: two samples are sent swapped;
-- `disconnect`: every client connection is dropped (OPC UA: the server restarts).
+- `disconnect`: every client connection is dropped (OPC UA: the server restarts);
+- sensor faults, which stay once they have come: `wob_bias` (the load cell reads `wob_bias_n`
+  more than the truth), `inc_drift` (the inclinometer drifts by `inc_drift_deg_s`: the tool
+  axis's inclination reads more by that rate × the time since the fault came).
 `truth_log` (JSON lines) records per sample what was sent, the fault, and the simulated truth.
+
+Set-points: each sample reports the command the rig acts on until the next sample — OPC UA's
+SurfaceRPMSetPoint and TopOfStringVelocitySetPoint nodes, the JSON line's `sp_td_rpm` and
+`sp_hm_rpm` (WITS0 has no set-point items). By default those are the emulator's own controller's
+commands and the set-point nodes are read-only. With `control` a client drives the rig instead
+(a team's controller against a virtual rig): the OPC UA set-point nodes are writable and read
+every tick; JSON clients send command lines in the twin's Command schema (`td_rpm`, `hm_rpm`,
+`motor_on`; `jsonlines.command_schema()`); the simulated rig follows the newest set-points (it
+stands still until the first) and the emulator's own controller only watches.
 """
 
 from __future__ import annotations
@@ -30,9 +42,10 @@ from typing import Any
 
 from server.riglink.faults import FaultPlan
 from server.riglink.jsonlines import measurement_to_line
-from server.riglink.mapping import RigMapping, SignalEncoder
+from server.riglink.mapping import RigMapping, SignalEncoder, pitch_yaw
 from sim_core.config import Scenario
 from sim_core.frames import body_axis_i, inclination_azimuth
+from sim_core.plant import Command, PlantState
 from sim_core.sensors import Measurement
 from sim_core.telemetry import MEASURED_FIELDS, Frame
 from sim_core.twin import Twin
@@ -59,7 +72,32 @@ def truth_fields(frame: Frame) -> dict[str, float] | None:
         "wob_n": get("wob_n"),
         "inc_rad": inc,
         "az_rad": az,
+        "p_hm_m": get("p_hm_m"),
     }
+
+
+class CommandedRig:
+    """The simulated rig driven by a client's set-points instead of the twin's commands."""
+
+    def __init__(self, rig):
+        self.rig = rig
+        self.command = Command(0.0, 0.0, False)  # stand still until a client commands
+
+    @property
+    def plant(self):
+        return self.rig.plant
+
+    def reset(self, seed: int | None = None) -> Measurement:
+        return self.rig.reset(seed)
+
+    def step(self, command: Command) -> Measurement:
+        return self.rig.step(self.command)
+
+    def truth(self) -> PlantState:
+        return self.rig.truth()
+
+    def jam(self) -> None:
+        self.rig.jam()
 
 
 class RigEmulator:
@@ -77,10 +115,23 @@ class RigEmulator:
         truth_log: str | Path | None = None,
         dropout_s: float = 3.0,
         stuck_samples: int = 15,
+        control: bool = False,
+        wob_bias_n: float = 50.0,
+        inc_drift_deg_s: float = 0.2,
     ):
         self.sc = scenario
         self.pub = publisher
-        self.twin = Twin(scenario, seed=seed)
+        quiet = scenario.shadow.model_copy(update={"enabled": False})  # nobody reads it here
+        self.twin = Twin(scenario.model_copy(update={"shadow": quiet}), seed=seed)
+        self.k_hm = self.twin.params.k_hm_m_s_per_rpm
+        self.control = control
+        self.rig: CommandedRig | None = None
+        if control:
+            self.rig = CommandedRig(self.twin.source)
+            self.twin.source = self.rig
+        self.wob_bias_n = wob_bias_n
+        self.inc_drift_rad_s = math.radians(inc_drift_deg_s)
+        self.sensor_faults: dict[str, float] = {}  # kind → sim time it came
         self.speed = speed
         self.plan = faults or FaultPlan(())
         self.map = mapping or RigMapping()
@@ -96,11 +147,34 @@ class RigEmulator:
         self._stuck_left = 0
         self._quiet_until = 0.0
 
-    def _payload(self, utc: float, t_s: float, m: dict[str, float]):
+    def _payload(self, utc: float, t_s: float, m: dict[str, float], sp: Command):
         if getattr(self.pub, "kind", "signals") == "measurement":
-            meas = Measurement(t_s=t_s, **m)
+            meas = Measurement(t_s=t_s, **m, sp_td_rpm=sp.td_rpm, sp_hm_rpm=sp.hm_rpm)
             return ("line", measurement_to_line(meas, utc))
-        return ("signals", utc, self.encoder.signals(t_s, m))
+        values = {
+            "SurfaceRPMSetPoint": sp.td_rpm,
+            "TopOfStringVelocitySetPoint": sp.hm_rpm * self.k_hm,
+            **self.encoder.signals(t_s, m),
+        }
+        return ("signals", utc, values)
+
+    def _sensor_faults(self, kind: str | None, t_s: float, m: dict[str, float]) -> None:
+        """The sensor faults that have come (they stay), applied to the readings `m`."""
+        if kind in ("wob_bias", "inc_drift"):
+            self.sensor_faults.setdefault(kind, t_s)
+        if "wob_bias" in self.sensor_faults:
+            m["wob_n"] += self.wob_bias_n
+        if "inc_drift" in self.sensor_faults:
+            inc, az = inclination_azimuth(body_axis_i(m["imu_theta"], m["imu_psi"]))
+            inc += self.inc_drift_rad_s * (t_s - self.sensor_faults["inc_drift"])
+            m["imu_theta"], m["imu_psi"] = pitch_yaw(inc, az)
+
+    async def _take_command(self) -> None:
+        """Control: the newest set-points a client wrote drive the rig from this tick on."""
+        cmd = await self.pub.read_command(self.k_hm)
+        if cmd is not None and cmd != self.rig.command:
+            self.rig.command = cmd
+            self.counts["commands"] = self.counts.get("commands", 0) + 1
 
     async def _send(self, payload) -> None:
         if payload[0] == "line":
@@ -155,10 +229,16 @@ class RigEmulator:
         n_sent = 0  # samples outside dropouts: the fault schedule's clock
         try:
             while not self.stop_event.is_set():
+                idle = first is None and self.twin.done  # the run is over: the rig stands
                 if first is not None:
                     frame, first = first, None
+                elif idle:
+                    frame = self._idle_frame()
                 else:
-                    frame = self.twin.step() if not self.twin.done else self._idle_frame()
+                    if self.rig is not None:
+                        await self._take_command()
+                    frame = self.twin.step()
+                sp = Command(0.0, 0.0, False) if idle else self._acting(frame)
                 due = wall0 + frame.t_s / self.speed
                 delay = due - time.monotonic()
                 if delay > 0:
@@ -174,14 +254,15 @@ class RigEmulator:
                 n_sent += 0 if quiet else 1
                 if kind:
                     self.counts[kind] = self.counts.get(kind, 0) + 1
-                m = self._content_fault(
-                    kind, {f: float(getattr(frame, f)) for f in MEASURED_FIELDS}
-                )
+                m = {f: float(getattr(frame, f)) for f in MEASURED_FIELDS}
+                self._sensor_faults(kind, frame.t_s, m)
+                m = self._content_fault(kind, m)
                 utc = utc0 + frame.t_s
-                payload = self._payload(utc, frame.t_s, m)
+                payload = self._payload(utc, frame.t_s, m, sp)
                 await self._sequence(kind, payload)
                 if log is not None:
                     rec = {"k": k, "utc_s": utc, "t_s": frame.t_s, "fault": kind, "sent": m}
+                    rec["setpoint"] = {"td_rpm": sp.td_rpm, "hm_rpm": sp.hm_rpm}
                     rec["truth"] = truth_fields(frame)
                     if payload[0] == "signals":
                         rec["signals"] = payload[2]
@@ -192,6 +273,12 @@ class RigEmulator:
             if log is not None:
                 log.close()
             await self.pub.stop()
+
+    def _acting(self, frame: Frame) -> Command:
+        """The command the rig acts on from this sample to the next (its set-points)."""
+        if self.rig is not None:
+            return self.rig.command
+        return Command(frame.cmd_td_rpm, frame.cmd_hm_rpm, frame.cmd_motor_on)
 
     def _idle_frame(self) -> Frame:
         """After the run ends the rig stands still: the last Frame, a tick later each time."""

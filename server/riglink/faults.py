@@ -2,7 +2,18 @@
 
 from __future__ import annotations
 
-FAULTS = ("dropout", "nan", "out_of_range", "stuck", "duplicate", "out_of_order", "disconnect")
+# sensor faults: once come, they stay (a shifted load cell, a drifting inclinometer)
+SENSOR_FAULTS = ("wob_bias", "inc_drift")
+FAULTS = (
+    "dropout",
+    "nan",
+    "out_of_range",
+    "stuck",
+    "duplicate",
+    "out_of_order",
+    "disconnect",
+    *SENSOR_FAULTS,
+)
 
 
 class FaultPlan:

@@ -6,6 +6,10 @@ attitude as Euler angles of the body in {Ic} — with `t_s` the rig's clock in s
 that only moves forward, e.g. UNIX time; the link re-bases it to the first sample). A value may be
 null (a sensor without a reading); such a sample is rejected and counted like a NaN. The JSON
 Schema is generated from the dataclass (`measurement_schema()`, served at /api/schema).
+`sp_td_rpm` and `sp_hm_rpm` (optional) are the set-points the rig acts on (shadow mode).
+
+Commands go the other way on the same WebSocket (control enabled): one JSON line per command
+in the twin's Command schema (`td_rpm`, `hm_rpm` RPM, `motor_on`; `command_schema()`).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from server.riglink.link import RigLink
 from server.riglink.mapping import RigMeasurement
+from sim_core.plant import Command
 from sim_core.sensors import Measurement
 
 TWO_PI = 2.0 * math.pi
@@ -40,6 +45,8 @@ _NOTES = {
     "acc_b": "accelerometer, body frame, g (physical IMU mode)",
     "mag_b": "magnetometer, body frame, unit field (physical IMU mode)",
     "gyro_b": "gyro, body frame, rad/s (physical IMU mode)",
+    "sp_td_rpm": "top-drive speed set-point the rig acts on, RPM (optional)",
+    "sp_hm_rpm": "hoisting-motor speed set-point the rig acts on, RPM (optional)",
 }
 # plausible ranges (SI); a value outside is rejected
 RANGES: dict[str, tuple[float, float]] = {
@@ -56,6 +63,7 @@ RANGES: dict[str, tuple[float, float]] = {
 FIELDS = [f for f in dataclasses.fields(Measurement)]
 SCALARS = tuple(f.name for f in FIELDS if f.type == "float" and f.name != "t_s")
 VECTORS = tuple(f.name for f in FIELDS if f.type.startswith("np.ndarray"))
+OPTIONAL = tuple(f.name for f in FIELDS if f.type == "float | None")
 
 
 def _wire_model() -> type[BaseModel]:
@@ -66,6 +74,8 @@ def _wire_model() -> type[BaseModel]:
             fields[f.name] = (float, Field(..., description=desc))
         elif f.type == "float":
             fields[f.name] = (float | None, Field(..., description=desc))
+        elif f.type == "float | None":
+            fields[f.name] = (float | None, Field(None, description=desc))
         elif f.type.startswith("np.ndarray"):
             vec = list[float | None]
             fields[f.name] = (vec | None, Field(None, min_length=3, max_length=3, description=desc))
@@ -94,6 +104,9 @@ def measurement_to_line(m: Measurement, t_rig: float) -> str:
     d: dict[str, Any] = {"t_s": t_rig}
     for name in SCALARS:
         d[name] = float(getattr(m, name))
+    for name in OPTIONAL:
+        if getattr(m, name) is not None:
+            d[name] = float(getattr(m, name))
     for name in VECTORS:
         v = getattr(m, name)
         d[name] = None if v is None else [float(x) for x in np.asarray(v).ravel()]
@@ -107,8 +120,39 @@ def parse_line(line: str) -> tuple[float, dict[str, float], dict[str, Any]]:
     except (ValueError, ValidationError) as exc:
         raise ValueError(str(exc).splitlines()[0]) from None
     values = {n: (math.nan if getattr(w, n) is None else float(getattr(w, n))) for n in SCALARS}
-    rest = {n: getattr(w, n) for n in VECTORS}
+    rest = {n: getattr(w, n) for n in (*VECTORS, *OPTIONAL)}
     return w.t_s, values, rest
+
+
+class CommandWire(BaseModel):
+    """One command line: what the twin sends a rig each tick (sim_core.plant.Command)."""
+
+    model_config = ConfigDict(extra="forbid")
+    td_rpm: float = Field(..., ge=-1000.0, le=1000.0, description="top-drive speed, RPM")
+    hm_rpm: float = Field(
+        ..., ge=-1.0e4, le=1.0e4, description="hoisting-motor speed, RPM (down positive)"
+    )
+    motor_on: bool = Field(True, description="downhole motor on")
+
+
+def command_schema() -> dict:
+    """JSON Schema of one command line (sim_core.plant.Command)."""
+    return CommandWire.model_json_schema()
+
+
+def command_to_line(cmd: Command) -> str:
+    return json.dumps(
+        {"td_rpm": float(cmd.td_rpm), "hm_rpm": float(cmd.hm_rpm), "motor_on": bool(cmd.motor_on)}
+    )
+
+
+def parse_command(line: str) -> Command:
+    """One command line → Command; ValueError naming what is wrong."""
+    try:
+        w = CommandWire.model_validate(json.loads(line))
+    except (ValueError, ValidationError) as exc:
+        raise ValueError(str(exc).splitlines()[0]) from None
+    return Command(w.td_rpm, w.hm_rpm, w.motor_on)
 
 
 class JsonLink(RigLink):
@@ -117,8 +161,11 @@ class JsonLink(RigLink):
     def __init__(self, url: str, mapping=None, **kw):
         super().__init__(url, mapping, **kw)
         self.protocol = "json-udp" if url.startswith("udp://") else "json-ws"
+        if self.control and self.protocol == "json-udp":
+            raise ValueError(f"--control: {url} only listens; commands need a ws:// rig")
         self._rest: dict[str, Any] = {}
         self._t0: float | None = None
+        self._ws = None
 
     def _make_gate(self):
         from server.riglink.status import SampleGate
@@ -153,7 +200,8 @@ class JsonLink(RigLink):
             n: None if self._rest.get(n) is None else np.array(self._rest[n], float)
             for n in VECTORS
         }
-        return RigMeasurement(t_s=t_rig - self._t0, **values, **vec, utc_s=t_rig)
+        sp = {n: self._rest.get(n) for n in OPTIONAL}
+        return RigMeasurement(t_s=t_rig - self._t0, **values, **vec, **sp, utc_s=t_rig)
 
     async def _session(self) -> None:
         if self.protocol == "json-udp":
@@ -162,10 +210,31 @@ class JsonLink(RigLink):
         from websockets.asyncio.client import connect
 
         async with connect(self.url, open_timeout=5.0, max_size=2**20) as ws:
+            self._ws = ws
             self._connected({n: n for n in SCALARS})
-            while True:
-                msg = await asyncio.wait_for(ws.recv(), self.map.lost_s)
-                self._lines(msg if isinstance(msg, str) else msg.decode("utf-8", "replace"))
+            try:
+                while True:
+                    msg = await asyncio.wait_for(ws.recv(), self.map.lost_s)
+                    self._lines(msg if isinstance(msg, str) else msg.decode("utf-8", "replace"))
+            finally:
+                self._ws = None
+
+    def command(self, command: Command) -> None:
+        """Send the command as one command line (control enabled only; never waits)."""
+        if not self.control:
+            super().command(command)  # refused, with the reason
+        loop = self._loop
+        if loop is None or loop.is_closed():
+            return
+        line = command_to_line(command)
+        with contextlib.suppress(RuntimeError):
+            asyncio.run_coroutine_threadsafe(self._send_line(line), loop)
+
+    async def _send_line(self, line: str) -> None:
+        ws = self._ws
+        if ws is not None:
+            with contextlib.suppress(Exception):
+                await ws.send(line)
 
     async def _udp_session(self) -> None:
         u = urlparse(self.url)
@@ -199,6 +268,8 @@ class JsonWsServer:
         self.server = None
         self.udp_target = udp_target
         self.udp = None
+        self.command: Command | None = None  # the newest command a client sent
+        self.commands_rejected = 0
 
     @property
     def url(self) -> str:
@@ -219,9 +290,23 @@ class JsonWsServer:
     async def _client(self, ws) -> None:
         self.clients.add(ws)
         try:
-            await ws.wait_closed()
+            async for msg in ws:  # command lines (used by an emulator with control)
+                text = msg if isinstance(msg, str) else msg.decode("utf-8", "replace")
+                for line in text.splitlines():
+                    if not line.strip():
+                        continue
+                    try:
+                        self.command = parse_command(line)
+                    except ValueError:
+                        self.commands_rejected += 1
+        except Exception:  # a client that goes away mid-message
+            pass
         finally:
             self.clients.discard(ws)
+
+    async def read_command(self, k_hm: float) -> Command | None:
+        """The newest command a client sent (None before the first)."""
+        return self.command
 
     async def publish_line(self, line: str) -> None:
         for ws in list(self.clients):

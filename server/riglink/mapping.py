@@ -168,6 +168,13 @@ def tool_faces(phi: float, theta: float, psi: float) -> tuple[float, float, floa
     return inc, az, tool_face_gravity(t_i, bend_i), tool_face_magnetic(bend_i)
 
 
+def pitch_yaw(inc: float, az: float) -> tuple[float, float]:
+    """A tool axis's inclination and azimuth (rad) → the body's pitch θ and yaw ψ in {Ic}."""
+    t_c = inertial_to_control(tangent_from_inclination_azimuth(inc, az))
+    theta = -math.asin(max(-1.0, min(1.0, float(t_c[2]))))
+    return theta, math.atan2(float(t_c[1]), float(t_c[0]))
+
+
 def attitude_from_tool_face(
     inc: float, az: float, tool_face: float, kind: str = "gravity", phi_near: float = 0.0
 ) -> tuple[float, float, float]:
@@ -175,9 +182,7 @@ def attitude_from_tool_face(
     "magnetic") → body (φ, θ, ψ) in {Ic}, rad, φ on the turn nearest `phi_near`. ValueError where
     that tool face is undefined."""
     t_i = tangent_from_inclination_azimuth(inc, az)
-    t_c = inertial_to_control(t_i)
-    theta = -math.asin(max(-1.0, min(1.0, float(t_c[2]))))
-    psi = math.atan2(float(t_c[1]), float(t_c[0]))
+    theta, psi = pitch_yaw(inc, az)
     bend_i = bend_direction_from_tool_face(t_i, tool_face, kind)
     if not np.all(np.isfinite(bend_i)):
         raise ValueError(f"{kind} tool face is undefined at inclination {inc:.3g} rad")

@@ -45,6 +45,11 @@ class MirrorSource:
             self._first.set()
         link.listeners.append(self._hear)
 
+    @property
+    def follows_commands(self) -> bool:
+        """The rig acts on the twin's commands only with control enabled (shadow mode)."""
+        return bool(self.link.control)
+
     def _hear(self, m: Measurement) -> None:  # on the link's I/O thread
         self.pending.append(m)
         self._first.set()

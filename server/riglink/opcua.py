@@ -15,10 +15,13 @@ not hard-code node IDs. So the link, at every (re)connection:
    so every published sample arrives even when a value repeats. Notifications that carry the
    same source timestamp form one sample; a sample is complete when every subscribed signal has
    reported, or 0.3 s after its first value (signals that did not report keep their last value).
+   The set-point nodes, when the rig has them, are subscribed too: their newest values go with
+   every sample (what the rig acts on, for shadow mode) without holding a sample back.
 
 `OpcUaRigServer` is the emulator's plant: Objects/DrillingRig/{Surface, Downhole, SetPoints}
 with one Double variable per signal, EngineeringUnits from the mapping's wire units, every
-sample written with its source timestamp. Its layout options (numeric node IDs, another
+sample written with its source timestamp. Its set-point nodes report the emulator's own
+commands and are read-only, or (`control`) are writable and what a client writes drives it. Its layout options (numeric node IDs, another
 namespace index, extra and decoy nodes, omitted signals) let tests prove the client maps by name.
 """
 
@@ -159,10 +162,19 @@ class OpcUaLink(RigLink):
         self._reset_groups()
         self._setpoint_nodes: dict[str, tuple[object, float]] = {}
 
+    def _convert(self, t_rig: float, values: dict[str, float]):
+        m = super()._convert(t_rig, values)
+        if {"SurfaceRPMSetPoint", "TopOfStringVelocitySetPoint"} <= values.keys():
+            m.sp_td_rpm = values["SurfaceRPMSetPoint"]
+            m.sp_hm_rpm = values["TopOfStringVelocitySetPoint"] / self.k_hm
+        return m
+
     def _reset_groups(self) -> None:
         self._by_handle: dict[int, tuple[str, float]] = {}
         self._groups: dict[dt.datetime, tuple[float, dict[str, float]]] = {}  # ts → (born, values)
         self._carry: dict[str, float] = {}
+        self._sp_handles: dict[int, tuple[str, float]] = {}
+        self._sp: dict[str, float] = {}  # the set-points the rig reports, newest
         self._warm = False
         self._last_ts: dt.datetime | None = None  # newest sample time put together
         self._late: set[dt.datetime] = set()  # older times seen again since
@@ -171,6 +183,11 @@ class OpcUaLink(RigLink):
     # item's queued values in turn, so samples are put together by source timestamp.
     def datachange_notification(self, node, val, data) -> None:
         item = data.monitored_item
+        if item.ClientHandle in self._sp_handles:
+            sig, k = self._sp_handles[item.ClientHandle]
+            with contextlib.suppress(TypeError, ValueError):
+                self._sp[sig] = float(val) * k
+            return
         sig, k = self._by_handle.get(item.ClientHandle, (None, 1.0))
         if sig is None:
             return
@@ -206,10 +223,10 @@ class OpcUaLink(RigLink):
             self._last_ts = ts
         if len(self._late) > 256:
             self._late.clear()
-        values = {**self._carry, **group}
+        values = {**self._carry, **group, **self._sp}
         if not self._warm:  # the initial values after subscribing carry each node's own time:
             self._carry = values  # wait until every signal reported, then start with the next
-            self._warm = len(values) == len(self._by_handle)
+            self._warm = all(sig in values for sig, _ in self._by_handle.values())
             return
         if self._accept(_seconds(ts), values) is not None:
             self._carry = values
@@ -225,6 +242,9 @@ class OpcUaLink(RigLink):
             for n, (sig, (info, unit)) in enumerate(sorted(resolved.items())):
                 if SIGNALS[sig].setpoint:
                     self._setpoint_nodes[sig] = (info.node, unit_factor(unit))
+                    if info.readable:
+                        self._sp_handles[500 + n] = (sig, unit_factor(unit))
+                        requests.append(_monitor_request(info.node, 500 + n))
                     continue
                 handle = 1000 + n
                 self._by_handle[handle] = (sig, unit_factor(unit))
@@ -315,8 +335,10 @@ class OpcUaRigServer:
         decoys: bool = False,
         omit: tuple[str, ...] = (),
         path: str = "/drilltwin/rig",
+        control: bool = False,
     ):
         self.map = mapping
+        self.control = control
         self.host, self.port, self.path = host, port, path
         self.numeric_ids = numeric_ids
         self.namespace_offset = namespace_offset
@@ -368,7 +390,7 @@ class OpcUaRigServer:
                 ua.QualifiedName("EngineeringUnits", 0),
                 ua.Variant(_eu_info(unit), ua.VariantType.ExtensionObject),
             )
-            if spec.setpoint:
+            if spec.setpoint and self.control:
                 await var.set_writable()
             self.vars[sig] = (var.nodeid, unit_factor(unit))
         if self.decoys:
@@ -394,8 +416,11 @@ class OpcUaRigServer:
         if self.server is None:
             return
         ts = dt.datetime.fromtimestamp(utc_s, tz=UTC)
-        for sig, (nodeid, k) in self.vars.items():
-            if sig in values and not SIGNALS[sig].setpoint:
+        # set-points first (a client hears them before the sample they go with); with control
+        # they are the client's to write
+        order = sorted(self.vars.items(), key=lambda kv: not SIGNALS[kv[0]].setpoint)
+        for sig, (nodeid, k) in order:
+            if sig in values and not (SIGNALS[sig].setpoint and self.control):
                 dv = ua.DataValue(
                     ua.Variant(float(values[sig]) / k, ua.VariantType.Double),
                     SourceTimestamp=ts,
@@ -412,6 +437,15 @@ class OpcUaRigServer:
                 dv = await self.server.get_node(nodeid).read_data_value()
                 out[sig] = float(dv.Value.Value) * k
         return out
+
+    async def read_command(self, k_hm: float):
+        """Control: the command the set-point nodes hold (block velocity / k_hm → RPM)."""
+        from sim_core.plant import Command
+
+        sp = await self.read_setpoints()
+        if "SurfaceRPMSetPoint" not in sp or "TopOfStringVelocitySetPoint" not in sp:
+            return None
+        return Command(sp["SurfaceRPMSetPoint"], sp["TopOfStringVelocitySetPoint"] / k_hm, True)
 
     async def disconnect(self) -> None:
         """Drop every client: stop the server and start it again."""

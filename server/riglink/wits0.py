@@ -195,6 +195,10 @@ class Wits0Link(RigLink):
 
     def __init__(self, url: str, mapping: RigMapping | None = None, **kw):
         super().__init__(url, mapping, **kw)
+        if self.control:
+            raise ValueError(
+                f"--control: {url} is WITS0, a one-way feed; commands need opc.tcp:// or ws://"
+            )
         self.codec = Wits0Codec(self.map)
         self.parser = Wits0Parser()
 
@@ -291,6 +295,10 @@ class Wits0Server:
                 w.write(data)
             except (ConnectionError, OSError, RuntimeError):
                 self.writers.discard(w)
+
+    async def read_command(self, k_hm: float) -> None:
+        """WITS0 carries no commands."""
+        return None
 
     async def disconnect(self) -> None:
         for w in list(self.writers):

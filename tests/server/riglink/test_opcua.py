@@ -122,8 +122,17 @@ def test_a_renamed_signal_maps_through_the_mapping_file():
             link.stop()
 
 
+def test_control_needs_writable_setpoints_at_start_up():
+    # the set-point nodes report the rig's own commands: read-only
+    with (
+        ServerThread() as s,
+        pytest.raises(MappingError, match="SurfaceRPMSetPoint: .* is not writable"),
+    ):
+        _link(s, control=True).start(wait_s=15)
+
+
 def test_read_only_unless_control():
-    with ServerThread() as s:
+    with ServerThread(control=True) as s:
         link = _link(s)
         link.start(wait_s=15)
         try:
