@@ -84,6 +84,7 @@ def run(sc, seed: int, fault: str | None, fault_at_s: float) -> None:
     peak = Counter()
     alarms = Counter()
     first = None
+    first_by: dict[str, float] = {}
     wall0 = time.perf_counter()
     n = 0
     while not twin.done and not src.rig.done:
@@ -99,13 +100,15 @@ def run(sc, seed: int, fault: str | None, fault_at_s: float) -> None:
             "depth": abs(s.mean_depth_m) * 100.0,
         }
         healthy = fault is None or f.t_s < fault_at_s
-        if healthy and s.since_anchor_s >= c.window_s:  # a full window since the last anchor
+        if healthy and f.t_s >= c.window_s:  # a full window, as the alarm reads it
             for k, v in now.items():
                 peak[k] = max(peak[k], v)
         for a in s.alarms:
             alarms[a] += 1
         if fault and f.t_s >= fault_at_s and s.alarms and first is None:
             first = (f.t_s - fault_at_s, list(s.alarms))
+        for a in s.alarms:
+            first_by.setdefault(a, f.t_s - fault_at_s)
     wall = time.perf_counter() - wall0
     lim = f"limits WOB {c.wob_threshold_n:g} N, inc {c.inc_threshold_deg:g}°, az·sin {c.az_threshold_deg:g}°, depth {c.depth_threshold_m * 100:g} cm"
     print(
@@ -114,6 +117,7 @@ def run(sc, seed: int, fault: str | None, fault_at_s: float) -> None:
         f"{peak['inc']:.2f}°, az·sin {peak['az']:.2f}°, depth {peak['depth']:.3f} cm ({lim}); "
         f"alarm ticks {dict(alarms) or 0}"
         + (f"; first alarm {first[0]:.1f} s after the fault on {first[1]}" if fault else "")
+        + (f"; first alarm per signal (s after the fault) {first_by}" if fault else "")
     )
 
 

@@ -564,10 +564,10 @@ class ShadowConfig(_Strict):
     persist_s: float = Field(
         0.5, ge=0.0, le=60.0, description="mean past its threshold this long → alarm, s"
     )
-    wob_threshold_n: float = Field(40.0, gt=0.0, le=1.0e6, description="WOB residual, N")
-    inc_threshold_deg: float = Field(1.0, gt=0.0, le=180.0, description="inclination residual, °")
+    wob_threshold_n: float = Field(15.0, gt=0.0, le=1.0e6, description="WOB residual, N")
+    inc_threshold_deg: float = Field(1.5, gt=0.0, le=180.0, description="inclination residual, °")
     az_threshold_deg: float = Field(
-        1.0,
+        1.5,
         gt=0.0,
         le=180.0,
         description="azimuth residual × sin(inclination) (the axis's sideways error), °",

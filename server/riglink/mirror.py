@@ -29,6 +29,9 @@ class MirrorSource:
     def __init__(self, link: RigLink, dt_s: float, first_sample_wait_s: float = 10.0):
         self.link = link
         self.dt = dt_s
+        # a rig's clock is quantised (OPC UA 100 ns, WITS0 1 ms): a sample this close after a
+        # tick's time is that tick's
+        self.tol = 0.1 * dt_s
         self.wait_s = first_sample_wait_s
         self.pending: deque[Measurement] = deque()
         self.held: Measurement | None = None
@@ -71,13 +74,13 @@ class MirrorSource:
         latest = self._latest_t()
         n = 0
         t = self.tick_t
-        while t <= latest + 1e-9:
+        while t <= latest + self.tol:
             n += 1
             t += self.dt
         return n
 
     def _at(self, t: float) -> Measurement:
-        while self.pending and self.pending[0].t_s <= t + 1e-9:
+        while self.pending and self.pending[0].t_s <= t + self.tol:
             self.held = self.pending.popleft()
             self.samples_used += 1
         if self.held is None:

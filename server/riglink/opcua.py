@@ -174,7 +174,8 @@ class OpcUaLink(RigLink):
         self._groups: dict[dt.datetime, tuple[float, dict[str, float]]] = {}  # ts → (born, values)
         self._carry: dict[str, float] = {}
         self._sp_handles: dict[int, tuple[str, float]] = {}
-        self._sp: dict[str, float] = {}  # the set-points the rig reports, newest
+        self._sp: dict[str, float] = {}  # the set-points the rig reports, as of the last sample
+        self._sp_sync = False  # set-points come with each sample, same source timestamp
         self._warm = False
         self._last_ts: dt.datetime | None = None  # newest sample time put together
         self._late: set[dt.datetime] = set()  # older times seen again since
@@ -183,12 +184,9 @@ class OpcUaLink(RigLink):
     # item's queued values in turn, so samples are put together by source timestamp.
     def datachange_notification(self, node, val, data) -> None:
         item = data.monitored_item
-        if item.ClientHandle in self._sp_handles:
-            sig, k = self._sp_handles[item.ClientHandle]
-            with contextlib.suppress(TypeError, ValueError):
-                self._sp[sig] = float(val) * k
-            return
-        sig, k = self._by_handle.get(item.ClientHandle, (None, 1.0))
+        setpoint = item.ClientHandle in self._sp_handles
+        table = self._sp_handles if setpoint else self._by_handle
+        sig, k = table.get(item.ClientHandle, (None, 1.0))
         if sig is None:
             return
         dv = item.Value
@@ -198,15 +196,28 @@ class OpcUaLink(RigLink):
             v = float(val) * k if good and val is not None else float("nan")
         except (TypeError, ValueError):
             v = float("nan")
-        if self._last_ts is not None and ts <= self._last_ts and ts not in self._groups:
+        late = self._last_ts is not None and ts <= self._last_ts and ts not in self._groups
+        if setpoint and late:  # a set-point for a time already passed: from the next sample on
+            self._sp[sig] = v
+            return
+        if late:
             if ts not in self._late:  # a sample for a time already passed: the gate drops it once
                 self._late.add(ts)
                 self._accept(_seconds(ts), {**self._carry, sig: v})
             return
         born, group = self._groups.setdefault(ts, (time.monotonic(), {}))
         group[sig] = v
-        if len(group) == len(self._by_handle):
+        if self._complete(group):
             self._emit(ts)
+
+    def _complete(self, group: dict[str, float]) -> bool:
+        """Every measured signal reported — and the set-points, once the rig has been seen to
+        send them with its samples (a rig that reports what it acts on)."""
+        sp_names = {s for s, _ in self._sp_handles.values()}
+        measured = sum(1 for s in group if s not in sp_names)
+        if measured < len(self._by_handle):
+            return False
+        return not self._sp_sync or sp_names <= group.keys()
 
     def status_change_notification(self, status) -> None:
         self.last_error = f"subscription status {status}"
@@ -219,6 +230,13 @@ class OpcUaLink(RigLink):
 
     def _emit(self, ts: dt.datetime) -> None:
         _, group = self._groups.pop(ts)
+        sp_names = {s for s, _ in self._sp_handles.values()}
+        sp_here = {s: v for s, v in group.items() if s in sp_names}
+        self._sp.update(sp_here)
+        if len(sp_here) == len(group):  # set-points alone (a client wrote them): no sample
+            return
+        if sp_here and len(sp_here) == len(sp_names):
+            self._sp_sync = True  # the rig sends its set-points with each sample: wait for them
         if self._last_ts is None or ts > self._last_ts:
             self._last_ts = ts
         if len(self._late) > 256:
