@@ -133,11 +133,48 @@ function render(st) {
     setText("azi", f.est_inc_rad > 0.002 ? fmt(deg360(f.est_az_rad), 1) : "—");
     setText("slide", fmt(f.slide_fraction * 100, 0));
   }
+  renderShadow(f ? f.shadow : null, s.shadow);
   renderToolFace(st.tool_face);
   renderTargets(st.guidance || []);
   renderAlarms(st.alarms || []);
   renderTransitions(st.recent_transitions || []);
   renderControls(s);
+}
+
+// Shadow mode: each residual's mean as a share of its threshold, the last SHADOW_KEEP frames.
+const SHADOW_KEEP = 600;
+const SHADOW_ROWS = [
+  ["wob", "WOB", (sh) => sh.mean_wob_n, 1],
+  ["inc", "inclination", (sh) => sh.mean_inc_rad * DEG, 2],
+  ["az", "azimuth·sin inc", (sh) => sh.mean_az_rad * DEG * Math.sin(sh.pred_inc_rad), 2],
+  ["depth", "depth", (sh) => sh.mean_depth_m * 100, 2],
+];
+let shadowHist = [];
+let shadowT = null;
+function renderShadow(sh, limits) {
+  const box = $("shadow-box");
+  box.hidden = !sh || !limits;
+  if (box.hidden) return;
+  if (shadowT !== null && last.t_s < shadowT) shadowHist = []; // a new run
+  if (last.t_s !== shadowT) {
+    shadowHist.push(SHADOW_ROWS.map(([k, , get]) => get(sh) / limits[k].threshold));
+    if (shadowHist.length > SHADOW_KEEP) shadowHist.shift();
+    shadowT = last.t_s;
+  }
+  setText("shadow-inputs", `from ${sh.inputs}`);
+  const n = shadowHist.length;
+  $("shadow-body").innerHTML = SHADOW_ROWS.map(([k, label, get, digits], j) => {
+    const pts = shadowHist.map((r, i) => {
+      const v = Number.isFinite(r[j]) ? Math.max(-2, Math.min(2, r[j])) : 0;
+      return `${(i / Math.max(1, n - 1)) * 100},${20 - v * 10}`;
+    }).join(" ");
+    const bad = (sh.alarms || []).includes(k);
+    return `<tr class="${bad ? "bad" : ""}" data-signal="${k}"><td>${label}</td>`
+      + `<td>${fmt(get(sh), digits)} / ${fmt(limits[k].threshold, digits)} ${limits[k].unit}</td>`
+      + `<td class="spark"><svg viewBox="0 0 100 40" preserveAspectRatio="none">`
+      + `<line x1="0" x2="100" y1="10" y2="10"/><line x1="0" x2="100" y1="30" y2="30"/>`
+      + `<polyline points="${pts}"/></svg></td></tr>`;
+  }).join("");
 }
 
 function renderToolFace(tf) {
