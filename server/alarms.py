@@ -67,6 +67,8 @@ def alarms(
     speed: float,
     achieved_speed: float,
     error: str | None,
+    building: str | None = None,
+    build_error: str | None = None,
 ) -> list[dict]:
     """What the rig floor must notice now, most severe first."""
     out: list[dict] = []
@@ -116,6 +118,10 @@ def alarms(
             "behind",
             f"running at ×{achieved_speed:.0f} of ×{speed:.0f} requested (CPU limit)",
         )
+    if build_error:
+        add("warning", "build_failed", f"new run not started: {build_error}")
     if run_state == "paused":
         add("info", "paused", "paused")
+    if building:
+        add("info", "building", f"building a new run ({building})")
     return out

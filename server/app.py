@@ -69,6 +69,7 @@ from sim_core.planning import PATH_BUILDERS
 
 log = logging.getLogger("drilltwin.server")
 FEED_KEEPALIVE_S = 10.0
+BUILD_WAIT_S = 60.0  # a request for a new run waits this long for its build, s
 FEED_END = (-1, "")  # queued to every live-feed stream to end it (shutdown)
 
 
@@ -325,18 +326,26 @@ def create_app(settings: Settings) -> FastAPI:
     async def act(kind: str, **kw) -> JSONResponse:
         return _reply(session, await session.acall(kind, **kw))
 
-    async def rebuild(what: str, update: dict | None = None, scenario=None) -> JSONResponse:
-        got = await asyncio.to_thread(session.rebuild, update, scenario=scenario, what=what)
-        if isinstance(got, ActionResult):
-            return _reply(session, got)
-        return _reply(session, await asyncio.wrap_future(got))
+    async def rebuild(
+        what: str, update: dict | None = None, scenario=None, start: bool | None = None
+    ) -> JSONResponse:
+        """A new run built off the session thread; answered when it is swapped in, superseded
+        by a newer request (409) or failed (the reason)."""
+        fut = session.rebuild(update, scenario=scenario, what=what, start=start)
+        try:
+            res = await asyncio.wait_for(asyncio.wrap_future(fut), BUILD_WAIT_S)
+        except TimeoutError:
+            res = ActionResult(
+                False, 503, f"{what}: still building after {BUILD_WAIT_S:.0f} s (see the status)"
+            )
+        return _reply(session, res)
 
     replies = documented(400, 401, 403, 404, 409, 413, 415, 422, 503, ok={"model": ActionReply})
 
     @app.post("/api/actions/start", tags=["actions"], responses=replies)
     async def start(_: Annotated[NoFields, Body()]) -> JSONResponse:
         """Start the run (a finished run starts over); 409 when already running or paused."""
-        return await act("start")
+        return _reply(session, await session.acall("start", timeout=BUILD_WAIT_S))
 
     @app.post("/api/actions/pause", tags=["actions"], responses=replies)
     async def pause(_: Annotated[NoFields, Body()]) -> JSONResponse:
@@ -355,11 +364,7 @@ def create_app(settings: Settings) -> FastAPI:
                 sc = updated_scenario(sc, {"seed": body.seed})
             except ScenarioError as exc:
                 return _reply(session, invalid(str(exc).removeprefix("scenario: ")))
-        got = await asyncio.to_thread(session.prepare, scenario=sc)
-        if isinstance(got, ActionResult):
-            return _reply(session, got)
-        sc, twin = got
-        return await act("swap", scenario=sc, twin=twin, what="reset", start=body.start)
+        return await rebuild("reset", scenario=sc, start=body.start)
 
     @app.post("/api/actions/speed", tags=["actions"], responses=replies)
     async def speed(body: SpeedBody) -> JSONResponse:

@@ -255,6 +255,12 @@ class RunStatus(BaseModel):
     demo: bool = Field(description="demo switch: bent angle may change at any time")
     loop: bool = Field(description="start the next run (next seed) when one finishes")
     error: str | None = None
+    building: str | None = Field(
+        None, description="what a new run is being built for (off the session thread), or null"
+    )
+    build_error: str | None = Field(
+        None, description="why the last requested new run could not be built, or null"
+    )
     source: str = Field(
         "simulation",
         description="where the measurements come from: "

@@ -20,6 +20,11 @@ silent: the link's status raises the stale and lost alarms). Nothing simulated: 
 scenario's injected events are off, jam, bent-angle changes and speed are refused with the
 reason; targets, controller, path and scenario changes start a new run on the same rig.
 
+New runs (a reset, other targets, scenario, controller or path method, the loop's next run, a
+start after a run ended) are built off the session thread (`server.builds`): the run under way
+keeps stepping and the feed keeps publishing, the status says what is `building`, a newer request
+supersedes an older one, and a build that fails is answered with the reason (`build_error`).
+
 Recording (`record_dir=`): each run goes to its own SQLite file (`server.recording`) as its Frames
 arrive, with every sample the rig link accepted.
 
@@ -48,11 +53,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from server import alarms as alarm_rules
+from server.builds import BuildRequest, Builds
 from server.schema import SCHEMA_VERSION, frame_to_wire, guidance_to_wire, jsonable
-from sim_core.config import Scenario, ScenarioError, scenario_from_dict
+from sim_core.config import Scenario, scenario_from_dict
 from sim_core.planning import dls_for_bent_angle
 from sim_core.playback import ActionRefused, FramePlayer
 from sim_core.record import RunRecorder, RunResult
@@ -65,6 +69,9 @@ log = logging.getLogger("drilltwin.session")
 SPEED_MIN, SPEED_MAX = 1.0, 200.0
 HISTORY_CAP = 200_000  # frames kept for GET /api/frames (a whole S3 run is ~7,800)
 RECENT_TRANSITIONS = 8
+
+
+Builder = Callable[[Scenario, "int | None", Callable[[], bool]], "Twin | FramePlayer"]
 
 
 @dataclass
@@ -92,10 +99,6 @@ def mirror_scenario(sc: Scenario) -> Scenario:
     return sc if not sc.events else sc.model_copy(update={"events": []})
 
 
-def _clean(msg: str) -> str:
-    return msg.removeprefix("scenario: ").replace("(top level): ", "")
-
-
 def _deep_merge(base: dict, update: dict) -> dict:
     out = copy.deepcopy(base)
     for k, v in update.items():
@@ -104,6 +107,12 @@ def _deep_merge(base: dict, update: dict) -> dict:
         else:
             out[k] = v
     return out
+
+
+def _resolve(fut: concurrent.futures.Future, res: ActionResult) -> None:
+    if not fut.done():
+        with contextlib.suppress(concurrent.futures.InvalidStateError):
+            fut.set_result(res)
 
 
 # ----------------------------------------------------------------------------- feed fan-out
@@ -173,10 +182,13 @@ class Session:
         runner: Twin | FramePlayer | None = None,
         link=None,
         record_dir: str | Path | None = None,
+        builder: Builder | None = None,
     ):
         """`runner`: what the session steps — by default a Twin of `scenario`; a FramePlayer
         plays a recorded run through the same display. `link`: a started rig link (mirror mode);
-        `record_dir`: record each run there (see the module docstring)."""
+        `record_dir`: record each run there (see the module docstring). `builder(scenario,
+        seed, cancelled)`: what builds a new run's Twin off the session thread (by default
+        `Twin`; `cancelled()` turns true when a newer request supersedes the build)."""
         if not SPEED_MIN <= speed <= SPEED_MAX:
             raise ValueError(f"speed: {speed} is outside {SPEED_MIN:.0f} to {SPEED_MAX:.0f}")
         self.link = link
@@ -196,6 +208,11 @@ class Session:
         self.hub = FeedHub()
         self.scene = None  # set by attach_scene; called from the session thread only
         self.scene_errors = 0
+        self._builder: Builder = builder or (
+            lambda sc, seed, cancelled: self._make_runner(sc, seed)
+        )
+        self._builds = Builds(self._deliver_build, ActionResult, self._build_changed)
+        self._build_dirty = False
         self.twin: Twin | FramePlayer = self._make_runner(scenario) if runner is None else runner
         self.run_id = 0
         self.state = "running" if autostart else "idle"
@@ -229,6 +246,7 @@ class Session:
         self.achieved_speed = 0.0
         self.behind = False
         self._finished_at: float | None = None
+        self._next_run_asked = False  # the loop asked for its next run (once per run)
         self._last_frame_wall = time.time()
 
     def _make_runner(self, sc: Scenario, seed: int | None = None) -> Twin:
@@ -282,6 +300,7 @@ class Session:
         """Stop the thread; True when it ended within `timeout`. Pending actions get 503."""
         self._stop.set()
         self._wake.set()
+        self._builds.close(timeout)
         if self._thread is not None:
             self._thread.join(timeout)
         alive = self._thread is not None and self._thread.is_alive()
@@ -328,27 +347,53 @@ class Session:
         except TimeoutError:
             return ActionResult(False, 503, f"{kind}: the session did not answer in {timeout} s")
 
-    def prepare(self, update: dict | None = None, *, scenario: Scenario | None = None):
-        """Build the twin for a changed scenario in the caller's thread (planning may be slow).
+    def rebuild(
+        self,
+        update: dict | None = None,
+        *,
+        scenario: Scenario | None = None,
+        what: str,
+        start: bool | None = None,
+        seed: int | None = None,
+    ) -> concurrent.futures.Future:
+        """A new run of `scenario` (or of the current one with `update` merged in), built off the
+        session thread and then swapped in; it supersedes any build still under way. `start`:
+        run it at once (None: if the current run is not idle); `seed`: the scenario's if None.
+        Returns a Future of the ActionResult (any thread; never waits for the build)."""
+        base = self.sc
 
-        Returns (scenario, twin) or an ActionResult naming the field that is wrong."""
-        try:
+        def make(cancelled: Callable[[], bool]):
             sc = scenario
             if sc is None:
-                sc = scenario_from_dict(_deep_merge(self.sc.model_dump(), update or {}))
-            return sc, self._make_runner(sc)
-        except ScenarioError as exc:
-            return invalid(_clean(str(exc)))
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            return invalid(f"the scenario cannot be planned: {exc}")
+                sc = scenario_from_dict(_deep_merge(base.model_dump(), update or {}))
+            return sc, self._builder(sc, seed, cancelled), start
 
-    def rebuild(self, update: dict | None = None, *, scenario: Scenario | None = None, what: str):
-        """prepare() then swap the new twin in (a new run). Returns a Future or an ActionResult."""
-        got = self.prepare(update, scenario=scenario)
-        if isinstance(got, ActionResult):
-            return got
-        sc, twin = got
-        return self.submit("swap", scenario=sc, twin=twin, what=what)
+        return self._builds.request(what, make)
+
+    @property
+    def building(self) -> str | None:
+        """What a new run is being built for, or None."""
+        return self._builds.building
+
+    def _build_changed(self) -> None:
+        self._build_dirty = True
+        self._wake.set()
+
+    def _deliver_build(self, req: BuildRequest, built) -> None:
+        """A build finished (worker thread): the session thread swaps it in, if still current."""
+        sc, twin, start = built
+        fut = self.submit("swap", scenario=sc, twin=twin, what=req.what, start=start, request=req)
+        fut.add_done_callback(lambda f: _resolve(req.future, f.result()))
+        if fut.done() and not fut.result().ok:
+            self._discard(twin)
+
+    def _discard(self, twin) -> None:
+        """Drop a built run that will never run (superseded): its rig link source stops."""
+        source = getattr(twin, "source", None)
+        if source is not None and source is not getattr(self.twin, "source", None):
+            with contextlib.suppress(Exception):
+                if hasattr(source, "close"):
+                    source.close()
 
     # ------------------------------------------------------------------ the thread
     def _main(self) -> None:
@@ -369,6 +414,9 @@ class Session:
     def _iterate(self, now: float, last: float, period: float) -> None:
         """One loop iteration: actions, ticks, speed, looping, the feed and the scene."""
         dirty = self._drain()
+        if self._build_dirty:
+            self._build_dirty = False
+            dirty = True
         frames: list[Frame] = []
         if self.state == "running" and self.link is not None:
             self._run_wall += now - last
@@ -476,15 +524,21 @@ class Session:
     def _maybe_loop(self, now: float) -> bool:
         if self._finished_at is None or now - self._finished_at < self.loop_hold_s:
             return False
-        self._do_new_twin(self.sc, self._next_runner(self.record.info.seed + 1), start=True)
+        if self._next_run_asked:
+            return False
+        self._next_run_asked = True
+        seed = self.record.info.seed + 1
+        self._next_run(seed, what=f"loop: next run (seed {seed})")
         return True
 
-    def _next_runner(self, seed: int) -> Twin | FramePlayer:
-        """A fresh run: a new Twin with `seed`, or the recording from its start."""
+    def _next_run(self, seed: int, what: str) -> concurrent.futures.Future | ActionResult:
+        """A fresh run with `seed`: a recording restarts from its start here (nothing to
+        build); a Twin is built off the session thread and swapped in when ready."""
         if isinstance(self.twin, FramePlayer):
             self.twin.reset()
-            return self.twin
-        return self._make_runner(self.sc, seed)
+            self._do_new_twin(self.sc, self.twin, start=True)
+            return ok("started a new run")
+        return self.rebuild(scenario=self.sc, seed=seed, what=what, start=True)
 
     def _scene_call(self, name: str, *args) -> None:
         if self.scene is None:
@@ -513,18 +567,20 @@ class Session:
             except Exception as exc:  # never let an action kill the thread
                 log.error("action %s failed:\n%s", kind, traceback.format_exc())
                 res = ActionResult(False, 500, f"{kind} failed: {type(exc).__name__}: {exc}")
+            if isinstance(res, concurrent.futures.Future):  # a build: answered when it ends
+                res.add_done_callback(lambda f, fut=fut: _resolve(fut, f.result()))
+                dirty = True
+                continue
             if res.ok:
                 dirty = True
             self._status = self._status_now()  # the reply's status shows the action's effect
-            if not fut.done():
-                fut.set_result(res)
+            _resolve(fut, res)
 
-    def _do_start(self) -> ActionResult:
+    def _do_start(self) -> ActionResult | concurrent.futures.Future:
         if self.state in ("running", "paused"):
             return conflict(f"start: the run is already {self.state} (use pause, resume or reset)")
         if self.state in ("finished", "error"):
-            self._do_new_twin(self.sc, self._next_runner(self.record.info.seed), start=True)
-            return ok("started a new run")
+            return self._next_run(self.record.info.seed, what="start: new run")
         self.state = "running"
         return ok("started")
 
@@ -608,7 +664,17 @@ class Session:
         self._scene_call("new_bent_angle", math.radians(match))
         return ok(f"bent angle {match:g}° ({why})")
 
-    def _do_swap(self, scenario: Scenario, twin: Twin, what: str, start: bool | None = None):
+    def _do_swap(
+        self,
+        scenario: Scenario,
+        twin: Twin,
+        what: str,
+        start: bool | None = None,
+        request: BuildRequest | None = None,
+    ) -> ActionResult:
+        if request is not None and not self._builds.is_current(request):
+            self._discard(twin)
+            return conflict(f"{what}: superseded by a newer request")
         if start is None:
             start = self.state != "idle"
         self._do_new_twin(scenario, twin, start=start)
@@ -671,6 +737,8 @@ class Session:
             "demo": self.demo,
             "loop": self.loop,
             "error": self.error,
+            "building": self._builds.building,
+            "build_error": None if self._builds.failure is None else self._builds.failure.message,
             "source": info.source,
             "mirror": None if self.link is None else self.link.status().as_dict(),
             "recording": None if self.recorder is None else str(self.recorder.path),
@@ -691,6 +759,8 @@ class Session:
             speed=self.speed,
             achieved_speed=self.achieved_speed,
             error=self.error,
+            building=status["building"],
+            build_error=status["build_error"],
         )
         if self.link is not None:
             from server.riglink.mirror import mirror_alarms
@@ -780,6 +850,7 @@ class Session:
             "tick": int(self._status.get("tick", 0)),
             "seq": self.seq,
             "subscribers": len(self.hub.subscribers),
+            "building": self._builds.building,
             "scene_errors": self.scene_errors,
             "dropped": self.hub.dropped_total + sum(s.dropped for s in self.hub.subscribers),
             "uptime_s": time.time() - self.started_wall,
