@@ -7,15 +7,18 @@ new run started again and again — does it leak, drop, slow down or stop?
 Starts the service as a subprocess on free ports (`--loop`, so the session drills for the whole
 window), connects N clients to the SSE feed, and every `--restart-every` seconds starts a new run
 (POST /api/actions/reset: a new Twin is built and swapped in). Every `--sample-every` seconds it
-samples the server's resident memory (VmRSS, all threads) and /api/health. Prints:
+samples the server's resident memory (VmRSS, all threads), its thread count and /api/health.
+The server's log goes to a file (a pipe nobody reads would fill and stall the server). Prints:
 
 - RSS: after the warm-up, at the end, the growth, and the slope over the second half of the
-  window (MB/h; a leak shows as a slope that does not flatten);
+  window (MB/h; a leak shows as a slope that does not flatten); threads at the start, the end
+  and the most (a build thread that never ends shows as a count that climbs);
 - drops: gaps in the publication numbers seen by the clients and the server's dropped count;
 - latency from the step of a frame to its arrival at a client, p50/p95, over the first and the
   last fifth of the window (slowing down shows as a later p95 above the first);
 - frames per client per second, runs started, the achieved speed, and whether the session is
-  still stepping at the end.
+  still stepping at the end (the tick advanced within 15 s of the window's end: a run may be
+  holding between loops for a few seconds); errors and tracebacks in the server's log.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -38,22 +42,31 @@ sys.path.insert(0, str(HERE))
 from bench_live_feed import Client, cpu_seconds, free_port, run_client  # noqa: E402
 
 
-def rss_mb(pid: int) -> float:
-    """Resident memory of a process, MB (VmRSS from /proc)."""
+def _proc_status(pid: int, key: str) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024.0
+        if line.startswith(key + ":"):
+            return float(line.split()[1])
     return float("nan")
 
 
-def start_service(speed: float) -> tuple[subprocess.Popen, str]:
+def rss_mb(pid: int) -> float:
+    """Resident memory of a process, MB (VmRSS from /proc)."""
+    return _proc_status(pid, "VmRSS") / 1024.0
+
+
+def threads(pid: int) -> int:
+    """Threads of a process (from /proc)."""
+    return int(_proc_status(pid, "Threads"))
+
+
+def start_service(speed: float, log_path: Path) -> tuple[subprocess.Popen, str]:
     port, vport = free_port(), free_port()
     cmd = [sys.executable, "-m", "server.cli", "serve", "--port", str(port)]
     cmd += ["--viser-port", str(vport), "--speed", str(speed), "--loop"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(
-        cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
-    )
+    log_file = log_path.open("wb")
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log_file, stderr=subprocess.STDOUT)
+    log_file.close()  # the child holds its own copy
     url = f"http://127.0.0.1:{port}"
     t0 = time.monotonic()
     while True:
@@ -63,7 +76,7 @@ def start_service(speed: float) -> tuple[subprocess.Popen, str]:
         except httpx.HTTPError:
             pass
         if proc.poll() is not None or time.monotonic() - t0 > 90:
-            err = proc.stderr.read().decode() if proc.stderr else ""
+            err = log_path.read_text(errors="replace")[-4000:]
             proc.kill()
             raise RuntimeError(f"the service did not start:\n{err}")
         time.sleep(0.2)
@@ -73,7 +86,7 @@ async def soak(url: str, pid: int, args) -> dict:
     clients = [Client() for _ in range(args.clients)]
     t_start = time.time() + args.warmup
     t_end = t_start + args.duration
-    samples: list[tuple[float, float, dict]] = []
+    samples: list[tuple[float, float, int, dict]] = []
     restarts = {"asked": 0, "ok": 0, "refused": []}
 
     async def driver() -> None:
@@ -83,7 +96,7 @@ async def soak(url: str, pid: int, args) -> dict:
             while time.time() < t_end:
                 now = time.time()
                 health = (await http.get("/api/health")).json()
-                samples.append((now, rss_mb(pid), health))
+                samples.append((now, rss_mb(pid), threads(pid), health))
                 if now >= next_restart:
                     next_restart += args.restart_every
                     restarts["asked"] += 1
@@ -100,10 +113,34 @@ async def soak(url: str, pid: int, args) -> dict:
     return {"clients": clients, "samples": samples, "restarts": restarts, "cpu": cpu1 - cpu0}
 
 
-def figures(got: dict, args, h_end: tuple[dict, dict], state: dict) -> dict:
+def still_stepping(url: str, within_s: float = 15.0) -> tuple[bool, dict]:
+    """Whether the session's tick moves (or a new run starts) within `within_s`; the last health."""
+    h0 = httpx.get(url + "/api/health", timeout=10).json()
+    t0 = time.monotonic()
+    while True:
+        time.sleep(0.5)
+        h = httpx.get(url + "/api/health", timeout=10).json()
+        if not h["thread_alive"]:
+            return False, h
+        if h["tick"] != h0["tick"] and h["stepping"]:
+            return True, h
+        if time.monotonic() - t0 > within_s:
+            return False, h
+
+
+def log_problems(log_path: Path) -> tuple[int, int, str]:
+    """ERROR lines and tracebacks in the server's log, and the first of them."""
+    lines = log_path.read_text(errors="replace").splitlines()
+    errors = [ln for ln in lines if "ERROR" in ln]
+    tracebacks = sum(ln.startswith("Traceback") for ln in lines)
+    return len(errors), tracebacks, (errors[0][:300] if errors else "")
+
+
+def figures(got: dict, args, h_end: tuple[dict, bool], state: dict, log: tuple) -> dict:
     clients, samples = got["clients"], got["samples"]
     t = np.array([s[0] for s in samples])
     rss = np.array([s[1] for s in samples])
+    nthreads = np.array([s[2] for s in samples])
     half = t >= t[0] + (t[-1] - t[0]) / 2
     slope = float(np.polyfit((t[half] - t[0]) / 3600.0, rss[half], 1)[0]) if half.sum() > 2 else 0.0
     arrivals = np.concatenate([np.array(c.arrivals) for c in clients])
@@ -111,7 +148,7 @@ def figures(got: dict, args, h_end: tuple[dict, dict], state: dict) -> dict:
     t0, t1 = arrivals.min(), arrivals.max()
     fifth = (t1 - t0) / 5
     early, late = lat[arrivals <= t0 + fifth], lat[arrivals >= t1 - fifth]
-    h1, h2 = h_end
+    h2, stepping = h_end
     return {
         "duration_s": args.duration,
         "clients": args.clients,
@@ -123,7 +160,10 @@ def figures(got: dict, args, h_end: tuple[dict, dict], state: dict) -> dict:
         "rss_growth_mb": float(rss[-1] - rss[0]),
         "rss_slope_second_half_mb_per_h": slope,
         "gaps_seen_by_clients": int(sum(c.gaps for c in clients)),
-        "server_dropped": int(h1["dropped"]),
+        "server_dropped": int(h2["dropped"]),
+        "threads_start": int(nthreads[0]),
+        "threads_end": int(nthreads[-1]),
+        "threads_max": int(nthreads.max()),
         "latency_ms_p50": float(np.percentile(lat, 50)),
         "latency_ms_p95": float(np.percentile(lat, 95)),
         "latency_ms_p95_first_fifth": float(np.percentile(early, 95)) if len(early) else None,
@@ -135,9 +175,11 @@ def figures(got: dict, args, h_end: tuple[dict, dict], state: dict) -> dict:
         "runs_started": int(state["status"]["run_id"]),
         "speed_achieved_end": state["status"]["achieved_speed"],
         "server_cpu_pct_of_one_core": 100.0 * got["cpu"] / (args.duration + args.warmup),
-        "still_stepping": bool(h2["tick"] > h1["tick"] or h2["t_s"] > h1["t_s"])
-        and bool(h2["thread_alive"]),
+        "still_stepping": stepping,
         "thread_alive": bool(h2["thread_alive"]),
+        "log_error_lines": log[0],
+        "log_tracebacks": log[1],
+        "log_first_error": log[2],
         "machine_cpus": os.cpu_count(),
     }
 
@@ -153,12 +195,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args(argv)
 
-    proc, url = start_service(args.speed)
+    log_path = Path(tempfile.mkdtemp(prefix="soak-")) / "server.log"
+    proc, url = start_service(args.speed, log_path)
     try:
         got = asyncio.run(soak(url, proc.pid, args))
-        h1 = httpx.get(url + "/api/health", timeout=10).json()
-        time.sleep(1.0)
-        h2 = httpx.get(url + "/api/health", timeout=10).json()
+        stepping, h2 = still_stepping(url)
         state = httpx.get(url + "/api/state", timeout=10).json()
     finally:
         proc.terminate()
@@ -167,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(5)
-    res = figures(got, args, (h1, h2), state)
+    res = figures(got, args, (h2, stepping), state, log_problems(log_path))
     print(
         f"soak: {args.clients} clients × {args.duration:.0f} s at ×{args.speed:g}, "
         f"a new run every {args.restart_every:g} s"
@@ -191,7 +232,13 @@ def main(argv: list[str] | None = None) -> int:
         f"; achieved ×{res['speed_achieved_end']:g}; server CPU "
         f"{res['server_cpu_pct_of_one_core']:.0f} % of one core"
     )
+    print(f"  threads {res['threads_start']} → {res['threads_end']} (max {res['threads_max']})")
     print(f"  still stepping at the end: {'yes' if res['still_stepping'] else 'NO'}")
+    print(
+        f"  server log ({log_path}): {res['log_error_lines']} ERROR lines, "
+        f"{res['log_tracebacks']} tracebacks"
+        + (f"; first: {res['log_first_error']}" if res["log_first_error"] else "")
+    )
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1) + "\n")
     return 0 if res["still_stepping"] else 1

@@ -1,5 +1,6 @@
-"""The one-screen summary `drilltwin run` prints: outcome, scores, per-target misses, guidance at
-the targets' depths, surveys, speed and the time in each state."""
+"""The one-screen summary `drilltwin run` prints: outcome (and why a run that did not finish
+ended), scores, per-target misses, guidance at the targets' depths, surveys, speed and the time
+in each state."""
 
 from __future__ import annotations
 
@@ -39,10 +40,40 @@ def _guidance_line(g: dict, at_depth: bool = False) -> str:
     )
 
 
+def end_reason(s: dict) -> str | None:
+    """Why a run that did not finish ended, from its summary: the reason of its transition to
+    ABORTED (e.g. the safety sequence or the twist-off limit it gave up on) and the safety
+    sequences before it; the time limit; None for a finished or a still-running run."""
+    end = s.get("end")
+    if end == "aborted" or s.get("final_mode") == "ABORTED":
+        trans = s.get("transitions") or []
+        last = next((tr for tr in reversed(trans) if tr.get("to") == "ABORTED"), None)
+        if last is None:
+            return "aborted (no reason recorded)"
+        line = f"aborted at t = {float(last['t']):.1f} s in {last['from']}: {last['reason']}"
+        safety = [tr for tr in trans if str(tr.get("reason", "")).startswith("safety:")]
+        if safety:
+            first = safety[0]
+            line += (
+                f"\n  after {_plural(len(safety), 'safety sequence')}, the first at "
+                f"t = {float(first['t']):.1f} s: {first['reason'].removeprefix('safety: ')}"
+            )
+        return line
+    if end == "time limit":
+        return (
+            f"stopped at the scenario's time limit after {s['sim_time_s']:.1f} s "
+            f"(in {s['final_mode']})"
+        )
+    return None
+
+
 def print_summary(s: dict, files: list[Path] | None = None) -> None:
-    """One screen: outcome, scores, per-target misses, time in each state."""
+    """One screen: outcome (why it ended), scores, per-target misses, time in each state."""
     ok = "FINISHED" if s["finished"] else f"NOT finished ({s['final_mode']})"
     print(f"\n{s['scenario']}  seed {s['seed']}  {ok}")
+    why = end_reason(s)
+    if why:
+        print(f"  {why}")
     print(
         f"  controller {s['controller']} ({s['steering']}), path {s['path_method']}, "
         f"bent angle {s['bent_angle_deg']:.2f}° (DLS {s['bha_dls_deg_m']:.1f} °/m)"

@@ -40,3 +40,36 @@ def test_one_station_reads_singular(capsys):
     s["survey"] = {**s["survey"], "stations": 1}
     print_summary(s)
     assert "surveys: 1 station every" in capsys.readouterr().out
+
+
+def test_an_aborted_run_says_why(capsys):
+    """s3-twist-off gives up after its safety sequences on the twist-off limit: the summary
+    says so, with the reason of the abort and of the first safety sequence."""
+    from tests.conftest import run_scenario
+
+    s = run_scenario("s3-twist-off").summary
+    assert s["end"] == "aborted"
+    print_summary(s)
+    out = capsys.readouterr().out
+    abort = next(tr for tr in s["transitions"] if tr["to"] == "ABORTED")
+    assert "aborted at t = " in out and abort["reason"] in out
+    assert "twist-off limit" in out
+    assert re.search(r"after \d+ safety sequences?, the first at t = [\d.]+ s: TD torque", out)
+
+
+def test_a_time_limit_and_a_finished_run(capsys):
+    s = dict(surveyed_run().summary)
+    print_summary(s)
+    out = capsys.readouterr().out
+    assert "FINISHED" in out and "aborted" not in out and "time limit" not in out
+    s.update(end="time limit", finished=False, final_mode="DIRECTIONAL_DRILLING")
+    print_summary(s)
+    out = capsys.readouterr().out
+    assert "stopped at the scenario's time limit after" in out and "DIRECTIONAL_DRILLING" in out
+
+
+def test_an_abort_without_a_recorded_reason(capsys):
+    s = dict(surveyed_run().summary)
+    s.update(end="aborted", finished=False, final_mode="ABORTED", transitions=[])
+    print_summary(s)
+    assert "aborted (no reason recorded)" in capsys.readouterr().out
