@@ -58,17 +58,20 @@ class Builds:
     `deliver(request, built)` is called on the worker thread with a finished build; it must
     resolve `request.future` (the session queues the swap and resolves it there).
     `reply(ok, code, message)` makes the reply objects; `on_change()` is called whenever what
-    is being built changes (the session then publishes its status)."""
+    is being built changes (the session then publishes its status); `discard(built)` releases
+    a build that was superseded after it was made (a rig link's source, say)."""
 
     def __init__(
         self,
         deliver: Callable[[BuildRequest, Any], None],
         reply: Callable[[bool, int, str], Any],
         on_change: Callable[[], None] = lambda: None,
+        discard: Callable[[Any], None] = lambda built: None,
     ):
         self._deliver = deliver
         self._reply = reply
         self._on_change = on_change
+        self._discard = discard
         self._lock = threading.Lock()
         self._gen = 0
         self._pending: BuildRequest | None = None
@@ -91,6 +94,7 @@ class Builds:
                 return req.future
             self._gen += 1
             req.gen = self._gen
+            self.failure = None  # a new request: the last failure is no longer the news
             old, self._pending = self._pending, req
             if self._running is not None:
                 self._running.cancel.set()
@@ -168,13 +172,15 @@ class Builds:
             if cancelled():
                 raise BuildCancelled
             built = req.make(cancelled)
-            if cancelled():
-                raise BuildCancelled
         except BuildCancelled:
             self._supersede(req, None)
             return
         except Exception as exc:  # a build must never take the worker (or the service) down
             self._fail(req, exc)
+            return
+        if cancelled():
+            self._discard(built)
+            self._supersede(req, None)
             return
         self.completed += 1
         self.failure = None

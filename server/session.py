@@ -211,7 +211,12 @@ class Session:
         self._builder: Builder = builder or (
             lambda sc, seed, cancelled: self._make_runner(sc, seed)
         )
-        self._builds = Builds(self._deliver_build, ActionResult, self._build_changed)
+        self._builds = Builds(
+            self._deliver_build,
+            ActionResult,
+            self._build_changed,
+            discard=lambda built: self._discard(built[1]),
+        )
         self._build_dirty = False
         self.twin: Twin | FramePlayer = self._make_runner(scenario) if runner is None else runner
         self.run_id = 0
