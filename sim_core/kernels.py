@@ -47,6 +47,9 @@ _BINARY = {
     ca.OP_FMIN: "min({}, {})",
     ca.OP_FMAX: "max({}, {})",
     ca.OP_POW: "{} ** {}",
+    ca.OP_LT: "(1.0 if {} < {} else 0.0)",  # comparisons: the derivatives of fmin/fmax
+    ca.OP_LE: "(1.0 if {} <= {} else 0.0)",
+    ca.OP_IF_ELSE_ZERO: "({1} if {0} != 0.0 else 0.0)",
 }
 _UNARY = {
     ca.OP_NEG: "-{}",

@@ -108,6 +108,11 @@ def n_par(n: int) -> int:
     return 7 + 3 + 3 * n + 3 + 3 + len(_SCALARS)
 
 
+def scalar_index(name: str, n: int) -> int:
+    """Index of the scalar `name` (one of `_SCALARS`) in the parameter vector (horizon n)."""
+    return n_par(n) - len(_SCALARS) + _SCALARS.index(name)
+
+
 @dataclass
 class StepData:
     """The numbers one solve needs, in {Ic} (m, rad, N, RPM)."""

@@ -50,9 +50,11 @@ from sim_core.control.mpc_common import (
     move_for_step,
     n_par,
     residuals,
+    scalar_index,
     split_par,
     step_lengths,
 )
+from sim_core.control.nmpc_kernels import CompiledMerit, CompiledSQPData, jit_kernels
 from sim_core.kernels import param_vector, symbolic_params
 from sim_core.model import N_STATES
 from sim_core.units import RPM_TO_RAD_S
@@ -97,7 +99,9 @@ class NMPC(PredictiveController):
         self.nw = w.shape[0]
         self.ng = g.shape[0]
         self.n_dyn = nx * n
+        self.nz = self.nw - self.n_dyn
         self._bounds()
+        self.kernel = "casadi"  # the pure path: CasADi Functions in its virtual machine
         if cfg.nlp_solver == "ipopt":
             self.solver = ca.nlpsol(
                 "nmpc",
@@ -119,6 +123,10 @@ class NMPC(PredictiveController):
             )
             return
         Jr = ca.jacobian(r, w)
+        kern = jit_kernels() if cfg.nmpc_qp == "condensed" else None
+        if kern is not None:
+            self._build_compiled(kern, w, P, th, r, Jr)
+            return
         H = ca.mtimes(Jr.T, Jr) + ca.hessian(lin_cost, w)[0]
         H = H + _REG * ca.SX.eye(self.nw)
         grad = ca.mtimes(Jr.T, r) + ca.gradient(lin_cost, w)
@@ -170,9 +178,7 @@ class NMPC(PredictiveController):
         stationarity of the states' rows, Lᵀ·λ_dyn = −(H·dw + ∇f + J_bandᵀ·λ_band)_X, affine in
         (dz, λ_band): λ_dyn = M_z·dz + M_b·λ_band + m_0. All of it is one CasADi Function (SX:
         no small-matrix BLAS calls, whose threads stall on a busy machine)."""
-        nd, nw, nx, n = self.n_dyn, self.nw, N_STATES, self.n
-        nz = nw - nd
-        self.nz = nz
+        nd, nz, nx, n = self.n_dyn, self.nz, N_STATES, self.n
         Jdyn = Jg[:nd, :]
         blk = [Jdyn[nx * k : nx * (k + 1), nx * (k - 1) : nx * k] for k in range(1, n)]
 
@@ -232,6 +238,36 @@ class NMPC(PredictiveController):
         self._views = {
             k: sd.out(k).reshape(fn.size_out(k), order="F") for k in ("tx", "m_z", "m_b")
         }
+        self._build_dense_qp()
+
+    def _build_compiled(self, kern, w, P, th, r, Jr) -> None:
+        """The condensed QP's data and the merit through the compiled kernels
+        (`nmpc_kernels`): the same numbers as `_build_condensed`'s Function (tested), the
+        shooting and the condensing compiled, the residuals a small CasADi Function."""
+        cfg = self.cfg
+        layout = {
+            "n": self.n,
+            "c": self.c,
+            "hs": step_lengths(cfg),
+            "substeps": cfg.substeps,
+            "rop_index": scalar_index("rop", self.n),
+            "w_band": cfg.w_wob_band,
+            "reg": _REG,
+            "slack_reg": _SLACK_REG,
+        }
+        names = ["w", "p", "theta"]
+        res = ca.Function("nmpc_residuals", [w, P, th], [r, Jr], names, ["r", "jr"])
+        self.sqp_data = CompiledSQPData(kern, res, layout)
+        self.merit_data = CompiledMerit(
+            kern, ca.Function("nmpc_r", [w, P, th], [r], names, ["r"]), layout
+        )
+        self._views = self.sqp_data.views
+        self.kernel = "numba"
+        self._build_dense_qp()
+
+    def _build_dense_qp(self) -> None:
+        """The condensed QP's solver (dense: NU·c + N unknowns, the 2·N band rows)."""
+        nz, n = self.nz, self.n
         solver = self.cfg.nmpc_qp_solver
         self.qp = NzBuffer(
             ca.conic(
