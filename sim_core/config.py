@@ -308,6 +308,12 @@ class MPCConfig(_Strict):
     nmpc_qp_solver: Literal["daqp", "qpoases", "qrqp"] = Field(
         "daqp", description="NMPC: solver of the condensed QP (dense active set)"
     )
+    nmpc_kernel: Literal["auto", "pure"] = Field(
+        "auto",
+        description="NMPC (SQP, condensed QP): auto takes the compiled kernels when numba is "
+        "installed and DRILLTWIN_JIT is not 0, else the pure path (CasADi); pure always takes "
+        "the pure path. The summary's controller_kernel says which ran",
+    )
     time_budget_s: float | None = Field(
         None,
         gt=0.0,

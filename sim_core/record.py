@@ -44,6 +44,9 @@ class RunInfo:
     sensor_offset_m: float  # survey sensor behind the bit, m
     source: str = "simulation"
     plant_kernel: str | None = None  # the simulated plant's Euler step: "numba" or "python"
+    # the directional controller's solver path: "numba" (the NMPC's compiled kernels) or
+    # "casadi" (the pure path); None for a controller without one (the PID)
+    controller_kernel: str | None = None
 
     @property
     def dt_s(self) -> float:
@@ -139,6 +142,7 @@ class RunRecorder:
             "scenario": sc.name,
             "source": info.source,
             "plant_kernel": info.plant_kernel,
+            "controller_kernel": info.controller_kernel,
             "seed": info.seed,
             "controller": sc.controller.kind,
             "steering": sc.controller.steering,

@@ -83,6 +83,9 @@ class Twin:
         self.steering = Steering(scenario, path, self.targets_i)
         self.simple = SimpleOperations(scenario, self.store)
         self.directional = make_directional(scenario, self.store, self.simple)
+        self.info = dataclasses.replace(
+            self.info, controller_kernel=getattr(self.directional, "kernel", None)
+        )
         self.surveys = SurveyStage(scenario, self.store, self.estimator, self.targets_i)
         self.rig_floor = RigFloorGuidance(self.targets_i, self.store, scenario)
         self.events = ScenarioEvents(scenario.events)

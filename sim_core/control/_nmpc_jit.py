@@ -6,10 +6,27 @@ slacks; matrices are C-ordered numpy arrays.
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+
 import numba
 import numpy as np
 
 from sim_core.control import _nmpc_rhs
+
+# numba's on-disk cache is keyed by this file alone: a regenerated right-hand side must change
+# this file too, or the cached machine code would keep the old model. A test checks the hash;
+# a mismatch makes the compiled path unavailable (the NMPC then takes the pure path).
+RHS_SHA256 = "af629b498cdd3bac"  # first 16 hex digits of sha256(_nmpc_rhs.py)
+
+
+def rhs_sha256() -> str:
+    """The first 16 hex digits of the sha256 of `_nmpc_rhs.py`'s text."""
+    return hashlib.sha256(inspect.getsource(_nmpc_rhs).encode()).hexdigest()[:16]
+
+
+if rhs_sha256() != RHS_SHA256:
+    raise ImportError("_nmpc_rhs.py was regenerated: update _nmpc_jit.RHS_SHA256")
 
 NX = 7
 NU = 3

@@ -289,6 +289,7 @@ class PredictiveController:
     """
 
     name = "predictive"
+    kernel = "casadi"  # the solver path (the NMPC may take its compiled one: "numba")
 
     def __init__(self, sc: Scenario, store: ParamStore | ModelParams, simple: SimpleOperations):
         self.sc = sc

@@ -123,7 +123,8 @@ class NMPC(PredictiveController):
             )
             return
         Jr = ca.jacobian(r, w)
-        kern = jit_kernels() if cfg.nmpc_qp == "condensed" else None
+        compiled = cfg.nmpc_qp == "condensed" and cfg.nmpc_kernel == "auto"
+        kern = jit_kernels() if compiled else None
         if kern is not None:
             self._build_compiled(kern, w, P, th, r, Jr)
             return

@@ -23,6 +23,7 @@ per installation.
 
 from __future__ import annotations
 
+import importlib
 from types import ModuleType
 
 import casadi as ca
@@ -77,10 +78,9 @@ def jit_kernels() -> ModuleType | None:
     if not jit_available():
         return None
     try:
-        from sim_core.control import _nmpc_jit
+        return importlib.import_module("sim_core.control._nmpc_jit")
     except ImportError:
         return None
-    return _nmpc_jit
 
 
 class CompiledSQPData:

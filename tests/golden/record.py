@@ -66,18 +66,23 @@ def fingerprint(rows: list[dict]) -> dict:
     return out
 
 
-def golden_run(name: str, seed: int) -> dict:
-    """Run one scenario and return its golden record."""
+def golden_run(name: str, seed: int, nmpc_kernel: str = "pure") -> dict:
+    """Run one scenario and return its golden record. The NMPC takes its pure path unless
+    `nmpc_kernel` says "auto": the goldens are the pure path's; the compiled path is held to
+    them within the tolerance of tests/golden/test_golden.py."""
     from sim_core.config import load_scenario
     from sim_core.twin import Twin
 
     sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+    mpc = sc.controller.mpc.model_copy(update={"nmpc_kernel": nmpc_kernel})
+    sc = sc.model_copy(update={"controller": sc.controller.model_copy(update={"mpc": mpc})})
     result = Twin(sc, seed=seed).run()
     s = result.summary
     rec = {k: s[k] for k in SUMMARY_KEYS}
     rec["transitions"] = s["transitions"]
     rec["survey_stations"] = s["survey"]["stations"]
     rec["fingerprint"] = fingerprint(result.rows)
+    rec["controller_kernel"] = s["controller_kernel"]
     return json.loads(json.dumps(rec, default=_num))
 
 

@@ -2,7 +2,10 @@
 
 The goldens were recorded by `python -m tests.golden.record` before the code they guard moved.
 Scores and sums agree to 1e-9 (relative for the sums over ~8,000 ticks); transitions exactly in
-order, mode and reason, their times to 1e-9 s.
+order, mode and reason, their times to 1e-9 s. The goldens are the NMPC's pure path; its compiled
+path (numba) computes the same QPs to rounding (~1e-14), which a closed loop with an active-set
+QP and a line search eventually turns into a different decision (a tick where a step is
+accepted or a constraint enters), so its run is held to the golden within `COMPILED_TOL_M`.
 """
 
 from __future__ import annotations
@@ -10,11 +13,15 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from tests.golden.record import GOLDEN_RUNS, HERE, SUMMARY_KEYS, golden_run
 
 TOL = 1e-9
+# the compiled NMPC path against the pure path's golden: scores and per-target misses, m (a
+# tenth of the seed-to-seed spread of S3; measured: 1.9e-5 m on seed 1, 4.9e-6 m on seed 2)
+COMPILED_TOL_M = 5e-4
 
 
 def _close(a, b) -> bool:
@@ -42,3 +49,20 @@ def test_golden_run_is_unchanged(name, seed):
         assert _close(got["fingerprint"][key], w), (
             f"fingerprint {key}: {got['fingerprint'][key]} != {w}"
         )
+
+
+def test_golden_nmpc_run_on_the_compiled_path_is_within_tolerance():
+    pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
+    name, seed = "s3-noisy-nmpc-spline", 1
+    want = json.loads((HERE / f"{name}-seed{seed}.json").read_text())
+    got = golden_run(name, seed, nmpc_kernel="auto")
+    if got["controller_kernel"] != "numba":
+        pytest.skip("the compiled path is switched off (DRILLTWIN_JIT=0)")
+    for key in ("finished", "final_mode", "fallbacks", "bent_angle_deg", "survey_stations"):
+        assert got[key] == want[key], key
+    for key in ("score_actual", "score_estimated"):
+        assert abs(got[key] - want[key]) <= COMPILED_TOL_M, (key, got[key], want[key])
+    for key in ("target_errors_actual", "target_errors_estimated"):
+        np.testing.assert_allclose(got[key], want[key], rtol=0, atol=COMPILED_TOL_M)
+    modes = [(t["from"], t["to"], t["reason"]) for t in got["transitions"]]
+    assert modes == [(t["from"], t["to"], t["reason"]) for t in want["transitions"]]
