@@ -2,19 +2,20 @@
 p95 ≤ 3 ms a solve at horizon ≥ 10, a full S3 run with NMPC ≥ 1,000× real time, steering no
 worse).
 
-    python benchmarks/bench_mpc_speed.py [--horizons 10 20] [--seed 1] [--codegen]
+    python benchmarks/bench_mpc_speed.py [--horizons 10 20] [--seed 1] [--frames] [--codegen]
 
 For each setting, one full S3 noisy run (NMPC path, the scenario `s3-noisy-nmpc-nmpc`): per-step
-solve time median and p95 over the run's solves, the fallback count, the run's real-time factor
-(the whole loop: plant, EKF, supervisor, tracker and controller) and the score; solve times
-both wall-clock (what the loop waits) and CPU time of the solving thread (what a busy shared
-machine inflates less). The NMPC rows
-are "before" (the sparse multiple-shooting QP by qrqp, ≤ 3 SQP iterations: the solver until
-this change) and "after" (the condensed QP by daqp, ≤ 3 iterations: the default now) measured in
-the same process, then the options: the condensed QP by qpOASES or qrqp, the real-time
-iteration (1 SQP iteration) and ipopt. `--codegen` also times CasADi's C code generation of the
-SQP's data Function compiled by gcc (-O1), against the same Function in CasADi's virtual
-machine. Printed figures, not a test; the machine is shared, so compare rows of one run.
+solve time median and p95 over the run's solves, both wall-clock (what the loop waits) and CPU
+time of the solving thread (what a busy shared machine inflates less), the fallback count, the
+run's real-time factor (the whole loop: plant, EKF, supervisor, tracker and controller; headless
+as the planner's sweeps run, `--frames` for a run with every Frame) and the score. The NMPC rows
+are "before" (the SQP's condensed QP by daqp, its data from one CasADi Function in the virtual
+machine: the pure path, `mpc.nmpc_kernel: pure`) and "after" (the same SQP with the shooting and
+the condensing compiled by numba: the compiled path, the default when numba is installed)
+measured in the same process, then the options: the sparse QP by qrqp, qpOASES, the real-time
+iteration (1 SQP iteration), ipopt and the linear MPC. `--codegen` also times CasADi's C code
+generation of the pure path's data Function compiled by gcc (-O1). Printed figures, not a test;
+the machine is shared, so compare rows of one run.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-BEFORE = {"nmpc_qp": "sparse", "max_iter": 3}
-AFTER = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 3}
+BEFORE = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 3, "nmpc_kernel": "pure"}
+AFTER = {**BEFORE, "nmpc_kernel": "auto"}
 
 
 def scenario(kind: str, mpc: dict):
@@ -41,30 +42,33 @@ def scenario(kind: str, mpc: dict):
     return sc.model_copy(update={"controller": ctrl})
 
 
-def run(kind: str, mpc: dict, seed: int) -> dict:
+def run(kind: str, mpc: dict, seed: int, headless: bool = True) -> dict:
     from sim_core.twin import Twin
 
     tw = Twin(scenario(kind, mpc), seed=seed)
+    wall: list[float] = []
     cpu: list[float] = []
     solve = tw.directional._solve
 
-    def timed_solve(data):  # CPU time of the solve: what the load of other processes leaves out
-        t0 = time.thread_time()
+    def timed_solve(data):  # wall and CPU time of the solve (CPU: what other processes leave)
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
             return solve(data)
         finally:
-            cpu.append(time.thread_time() - t0)
+            cpu.append(time.thread_time() - c0)
+            wall.append(time.perf_counter() - t0)
 
     tw.directional._solve = timed_solve
-    res = tw.run()
-    # every solve of the run (the controller's own statistics restart at each directional entry)
-    t = np.array([r["solve_time_s"] for r in res.rows if r["solve_time_s"] > 0.0])
+    res = tw.run(headless=headless)
+    ms = 1e3 * np.array(wall)
+    cms = 1e3 * np.array(cpu)
     return {
-        "median_ms": 1e3 * float(np.median(t)),
-        "p95_ms": 1e3 * float(np.percentile(t, 95)),
-        "cpu_median_ms": 1e3 * float(np.median(cpu)),
-        "cpu_p95_ms": 1e3 * float(np.percentile(cpu, 95)),
-        "solves": len(t),
+        "median_ms": float(np.median(ms)),
+        "p95_ms": float(np.percentile(ms, 95)),
+        "cpu_median_ms": float(np.median(cms)),
+        "cpu_p95_ms": float(np.percentile(cms, 95)),
+        "solves": len(ms),
+        "kernel": res.summary["controller_kernel"] or "-",
         **{k: res.summary[k] for k in ("score_actual", "fallbacks", "realtime_factor")},
     }
 
@@ -80,7 +84,7 @@ def codegen(n: int) -> None:
     if cc is None:
         print("codegen: no C compiler")
         return
-    sc = scenario("nmpc", {**AFTER, "prediction_horizon": n, "control_horizon": min(5, n)})
+    sc = scenario("nmpc", {**BEFORE, "prediction_horizon": n, "control_horizon": min(5, n)})
     vm = Twin(sc, seed=1).directional.sqp_data
     fn = vm.fn
     with tempfile.TemporaryDirectory() as tmp:
@@ -121,6 +125,7 @@ def main() -> None:
     ap.add_argument("--horizons", type=int, nargs="+", default=[10, 20])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--codegen", action="store_true", help="also time C code generation")
+    ap.add_argument("--frames", action="store_true", help="runs with every Frame (not headless)")
     a = ap.parse_args()
 
     from sim_core.config import load_scenario
@@ -138,40 +143,51 @@ def main() -> None:
         f"NMPC path plan S3 (5.1°, slide ≤ 0.85): {np.median(times):.2f} s median of 3 "
         f"({r.guesses} initial guesses), cost {r.cost_m:.4f} m"
     )
+    t0 = time.perf_counter()
+    from sim_core.control.nmpc_kernels import jit_kernels
+
+    kern = jit_kernels()
+    print(
+        "compiled kernels: "
+        + ("none (numba missing or DRILLTWIN_JIT=0)" if kern is None else "numba")
+        + f", imported in {time.perf_counter() - t0:.1f} s"
+    )
     settings = []
     for n in a.horizons:
         base = {"prediction_horizon": n, "control_horizon": min(5, n)}
         settings += [
-            ("nmpc", "before: sparse QP, qrqp", {**base, **BEFORE}),
-            ("nmpc", "after: condensed QP, daqp", {**base, **AFTER}),
+            ("nmpc", "before: pure path (CasADi VM)", {**base, **BEFORE}),
+            ("nmpc", "after: compiled path (numba)", {**base, **AFTER}),
         ]
         if n == a.horizons[0]:
             settings += [
-                ("nmpc", "condensed QP, qpOASES", {**base, **AFTER, "nmpc_qp_solver": "qpoases"}),
-                ("nmpc", "condensed QP, qrqp", {**base, **AFTER, "nmpc_qp_solver": "qrqp"}),
-                ("nmpc", "real-time iteration (condensed)", {**base, **AFTER, "max_iter": 1}),
+                ("nmpc", "sparse QP, qrqp (pure)", {**base, **BEFORE, "nmpc_qp": "sparse"}),
+                ("nmpc", "compiled, qpOASES", {**base, **AFTER, "nmpc_qp_solver": "qpoases"}),
+                ("nmpc", "compiled, real-time iteration", {**base, **AFTER, "max_iter": 1}),
                 ("nmpc", "ipopt", {**base, "nlp_solver": "ipopt"}),
                 ("mpc", "linear MPC, qrqp", {**base, "qp_solver": "qrqp"}),
             ]
+    headless = not a.frames
     print(
-        f"S3 noisy + NMPC path, seed {a.seed}\n"
-        f"{'controller':8s} {'N':>3s} {'setting':34s} {'median ms':>9s} {'p95 ms':>7s} "
-        f"{'CPU med':>7s} {'CPU p95':>7s} {'fallbacks':>9s} {'RTF':>6s} {'score m':>8s}"
+        f"S3 noisy + NMPC path, seed {a.seed}, {'headless' if headless else 'every Frame'}\n"
+        f"{'controller':8s} {'N':>3s} {'setting':32s} {'kernel':6s} {'median ms':>9s} "
+        f"{'p95 ms':>7s} {'CPU med':>7s} {'CPU p95':>7s} {'fallbacks':>9s} {'RTF':>6s} "
+        f"{'score m':>8s}"
     )
     results = {}
     for kind, label, mpc in settings:
-        r = run(kind, mpc, a.seed)
+        r = run(kind, mpc, a.seed, headless)
         results[(label, mpc["prediction_horizon"])] = r
         print(
-            f"{kind:8s} {mpc['prediction_horizon']:3d} {label:34s} {r['median_ms']:9.2f} "
-            f"{r['p95_ms']:7.2f} {r['cpu_median_ms']:7.2f} {r['cpu_p95_ms']:7.2f} "
-            f"{r['fallbacks']:9d} {r['realtime_factor']:6.0f} "
+            f"{kind:8s} {mpc['prediction_horizon']:3d} {label:32s} {r['kernel']:6s} "
+            f"{r['median_ms']:9.2f} {r['p95_ms']:7.2f} {r['cpu_median_ms']:7.2f} "
+            f"{r['cpu_p95_ms']:7.2f} {r['fallbacks']:9d} {r['realtime_factor']:6.0f} "
             f"{r['score_actual']:8.4f}",
             flush=True,
         )
     for n in a.horizons:
-        b = results[("before: sparse QP, qrqp", n)]
-        f = results[("after: condensed QP, daqp", n)]
+        b = results[("before: pure path (CasADi VM)", n)]
+        f = results[("after: compiled path (numba)", n)]
         print(
             f"N={n}: after/before median solve {f['median_ms'] / b['median_ms']:.2f} "
             f"(CPU {f['cpu_median_ms'] / b['cpu_median_ms']:.2f}), "
