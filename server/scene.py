@@ -3,7 +3,9 @@
 Scene (in {I}: x north, y east, z down; the viewer's up is −z): the rock block, the pilot hole,
 the reference path, the true and estimated well paths growing live, the target spheres, the BHA
 as a body (drill pipe, stabiliser, bent housing at the current bent angle, bit) posed at the true
-and at the estimated state, and the bit frame.
+and at the estimated state, the bit frame, and the uncertainty (`scene_ellipses`): a 95 %
+ellipse where the hole is forecast to cross each target, labelled with the hit probability,
+and one at each survey station.
 
 The session thread calls `new_run(info)` and `update(frames, record, status)`; only it writes
 the scene handles. The scene reads the run's information, its Frames and the recorder's record
@@ -28,6 +30,9 @@ from viser import uplot
 
 from server.access import AccessPolicy
 from server.resources import bundled_scenarios
+from server.scene_ellipses import C_HIT_ELLIPSE, C_SURVEY_ELLIPSE, UncertaintyView
+from server.scene_nodes import remove_all
+from server.scene_nodes import segments as _segments
 from server.session import ActionResult, invalid
 from sim_core.config import ScenarioError, load_scenario
 from sim_core.control import available_controllers as controllers_available
@@ -69,18 +74,6 @@ def _wxyz(R: np.ndarray) -> np.ndarray:
 
 
 _Z_TO_X = _wxyz(rot_y(math.pi / 2))  # viser cylinders run along local +z; ours along body x
-
-
-def _segments(points: np.ndarray) -> np.ndarray:
-    p = np.asarray(points, dtype=np.float32)
-    return np.stack([p[:-1], p[1:]], axis=1)
-
-
-def remove_all(handles: list) -> None:
-    """Remove scene nodes newest first: a child goes before its parent (removing a parent
-    removes its children, and removing a removed node again is an error)."""
-    for h in reversed(handles):
-        h.remove()
 
 
 def y_range(lo: float, hi: float, min_span: float) -> tuple[float, float] | None:
@@ -249,6 +242,7 @@ class Scene:
             "/bit_frame", axes_length=0.06, axes_radius=0.0025, origin_radius=0.004
         )
         self.ref_point = sc.add_icosphere("/aim", radius=0.006, color=C_AIM)
+        self.uncertainty = UncertaintyView(server)
         self._buf = {
             k: deque(maxlen=PLOT_WINDOW_TICKS) for k in ("t", "wob", "rop", "hm", "tdc", "td")
         }
@@ -264,6 +258,7 @@ class Scene:
         self.static = []
         self.true_path.clear()
         self.est_path.clear()
+        self.uncertainty.new_run(info)
         for b in self._buf.values():
             b.clear()
         targets = info.targets_i
@@ -404,6 +399,7 @@ class Scene:
             if now - self._last_status >= STATUS_PERIOD_S:
                 self._last_status = now
                 self._show_status(f, record, status)
+                self.uncertainty.update(f, record)
             if now - self._last_plot >= PLOT_PERIOD_S and len(b["t"]) >= 2:
                 self._last_plot = now
                 self._plot(record)
@@ -750,6 +746,8 @@ def legend_html() -> str:
         swatch(C_REF, "reference path"),
         swatch(C_TARGET, "targets", round_=True),
         swatch(C_AIM, "aim point of the controller", round_=True),
+        swatch(C_HIT_ELLIPSE, "95 % ellipse where the hole will cross each target (P: hit)"),
+        swatch(C_SURVEY_ELLIPSE, "95 % ellipse of each survey station's position"),
     ]
     return (
         '<div style="font-size:0.8em;line-height:1.8;padding:0 0.6em">' + "".join(items) + "</div>"

@@ -271,6 +271,8 @@ class TargetHit:
     sigma_m: float  # √trace of the crossing covariance, m
     arc_length_m: float  # bit to the crossing (0: recorded at the target's depth)
     at_depth: bool  # True once the estimated bit passed the target's depth (final value)
+    crossing_i: tuple[float, ...] = ()  # forecast point of closest approach, {I}, m
+    crossing_cov_i: tuple[float, ...] = ()  # its covariance in {I}, m² (xx, yy, zz, xy, xz, yz)
 
     def as_dict(self) -> dict:
         return {
@@ -281,6 +283,8 @@ class TargetHit:
             "sigma_m": self.sigma_m,
             "arc_length_m": self.arc_length_m,
             "at_depth": self.at_depth,
+            "crossing_i": list(self.crossing_i),
+            "crossing_cov_i": list(self.crossing_cov_i),
         }
 
 
@@ -298,6 +302,7 @@ def target_hit(
 ) -> TargetHit:
     """`forecast_crossing` of target k and its probabilities for (scoring, user) radii."""
     c = forecast_crossing(k, p_i, t_i, cov_pt_i, target_i, bha_dls_rad_m, noise, end_tvd_m)
+    cov = c.cov_3d if c.cov_3d is not None else crossing_cov_i(c)
     return TargetHit(
         index=k,
         probability=c.probability(radii_m[0]),
@@ -306,4 +311,20 @@ def target_hit(
         sigma_m=c.sigma_m,
         arc_length_m=c.arc_length_m,
         at_depth=at_depth,
+        crossing_i=tuple(float(v) for v in c.point_i),
+        crossing_cov_i=(
+            float(cov[0, 0]),
+            float(cov[1, 1]),
+            float(cov[2, 2]),
+            float(cov[0, 1]),
+            float(cov[0, 2]),
+            float(cov[1, 2]),
+        ),
     )
+
+
+def crossing_cov_i(c: Crossing) -> np.ndarray:
+    """The crossing's in-plane covariance as a 3×3 matrix in {I} (m², rank 2: it lies in the
+    target plane, normal to the hole direction at the crossing)."""
+    basis = plane_basis(c.normal_i)
+    return basis.T @ np.asarray(c.cov_2d, dtype=float) @ basis

@@ -102,9 +102,11 @@ def test_tool_face_to_set_from_the_estimate_matches_the_truth(runs):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,
-    reason="measured 3.3 °/m: the plant's position process noise (w_pos = 1e-8 m²/s) moves the "
-    "true bit by a random walk no sensor sees (≈1.6 mm per axis by mid-run); with w_pos = 0 "
-    "the same filter gave 0.75 °/m (8 seeds)",
+    reason="measured 3.33 °/m over 20 seeds, and no estimator of this rig can do better than "
+    "3.17: the plant's position process noise (w_pos = 1e-8 m²/s) moves the true bit by a random "
+    "walk (median 2.6 mm) that no sensor sees; guidance from the truth less that walk differs from "
+    "the truth's by 3.17 °/m, the filter's estimate plus the walk by 0.87 °/m "
+    "(benchmarks/bench_guidance_floor.py)",
 )
 def test_dls_required_from_the_estimate_matches_the_truth(runs):
     med = statistics.median(v for g, _ in runs for v in g["dls_diff_deg_m"])
