@@ -399,7 +399,7 @@ class Scene:
             if now - self._last_status >= STATUS_PERIOD_S:
                 self._last_status = now
                 self._show_status(f, record, status)
-                self.uncertainty.update(f, record)
+                self.uncertainty.update(f, record.survey_log)
             if now - self._last_plot >= PLOT_PERIOD_S and len(b["t"]) >= 2:
                 self._last_plot = now
                 self._plot(record)

@@ -20,7 +20,8 @@ import numpy as np
 import viser
 
 from server.scene_nodes import remove_all, segments
-from sim_core.record import RunInfo, RunRecorder
+from sim_core.record import RunInfo
+from sim_core.survey_mode import SurveyLog
 
 ELLIPSE_CHI2_95 = -2.0 * math.log(0.05)  # χ²(2 dof) at 95 %: 5.99
 ELLIPSE_POINTS = 48
@@ -89,14 +90,14 @@ class UncertaintyView:
         self.targets, self.stations = {}, []
         self._hits, self._station_key = None, ()
 
-    def update(self, frame, record: RunRecorder) -> None:
-        """Redraw what changed: the target ellipses from `frame.hits`, the survey stations'
-        from the record's survey log."""
+    def update(self, frame, survey_log: SurveyLog) -> None:
+        """Redraw what changed: the target ellipses from `frame.hits` (a Frame or None), the
+        survey stations' from the run's survey log (the record's)."""
         if frame is not None and frame.hits is not self._hits:
             self._hits = frame.hits
             for h in frame.hits:
                 self._draw_target(h)
-        self._draw_stations(record)
+        self._draw_stations(survey_log)
 
     def _draw_target(self, hit) -> None:
         cov = sym3_cov(hit.crossing_cov_i)
@@ -118,10 +119,10 @@ class UncertaintyView:
         )
         self.targets[k] = [ellipse, label]
 
-    def _draw_stations(self, record: RunRecorder) -> None:
+    def _draw_stations(self, survey_log: SurveyLog) -> None:
         recs = [
             r
-            for r in record.survey_log.definitive()
+            for r in survey_log.definitive()
             if r.position_i is not None and r.position_cov_i is not None
         ]
         key = tuple(r.station.md_m for r in recs)

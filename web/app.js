@@ -19,10 +19,11 @@ const NEEDS = {
   live_state: ["seq", "t_s", "mode", "reason", "status", "alarms", "tool_face", "guidance",
     "recent_transitions", "frame"],
   frame: ["wob_n", "est_rop_m_s", "td_rpm", "td_torque_nm", "hm_pos_m", "est_bit_md_m",
-    "est_md_m", "est_pos_i", "est_bit_pos_i", "on_bottom", "est_inc_rad", "est_az_rad", "slide_fraction"],
+    "est_md_m", "est_pos_i", "est_bit_pos_i", "on_bottom", "est_inc_rad", "est_az_rad", "slide_fraction",
+    "hits"],
   guidance: ["index", "dls_required_deg_m", "bha_dls_rad_m", "distance_3d_m",
     "distance_across_m", "azimuth_to_target_rad", "tool_face_rad", "tool_face_mode",
-    "reachable", "remaining"],
+    "reachable", "remaining", "dls_required_std_rad_m", "tool_face_std_rad"],
 };
 
 let schemaVersion = null;
@@ -134,7 +135,9 @@ function render(st) {
     setText("slide", fmt(f.slide_fraction * 100, 0));
   }
   renderToolFace(st.tool_face);
-  renderTargets(st.guidance || []);
+  renderTargets(st.guidance || [], (f && f.hits) || []);
+  renderHitRadii(s);
+  renderPassedHits((f && f.hits) || []);
   renderAlarms(st.alarms || []);
   renderTransitions(st.recent_transitions || []);
   renderControls(s);
@@ -156,11 +159,11 @@ function renderToolFace(tf) {
   $("dial-required").style.visibility = req === null ? "hidden" : "visible";
 }
 
-function renderTargets(gs) {
+function renderTargets(gs, hits) {
   const rows = gs.filter((g) => g.remaining);
   const body = $("targets-body");
   if (!rows.length) {
-    body.innerHTML = `<tr><td colspan="8">no target ahead</td></tr>`;
+    body.innerHTML = `<tr><td colspan="9">no target ahead</td></tr>`;
     return;
   }
   body.innerHTML = rows.map((g, i) => {
@@ -168,14 +171,53 @@ function renderTargets(gs) {
     const ok = g.reachable;
     return `<tr class="${i === 0 ? "next" : "later"}" data-target="${g.index + 1}">
       <td>T${g.index + 1}</td>
-      <td class="${ok ? "good" : "bad"}">${fmt(g.dls_required_deg_m, 1)}<span class="unit">°/m</span></td>
+      <td class="${ok ? "good" : "bad"}">${fmt(g.dls_required_deg_m, 1)}${plusMinus(g.dls_required_std_rad_m, 1)}<span class="unit">°/m</span></td>
       <td>${fmt(bha, 1)}<span class="unit">°/m</span></td>
       <td>${fmt(g.distance_3d_m * 100, 1)}<span class="unit">cm</span></td>
       <td>${fmt(g.distance_across_m * 100, 1)}<span class="unit">cm</span></td>
       <td>${fmt(deg360(g.azimuth_to_target_rad), 0)}°</td>
-      <td>${fmt(deg360(g.tool_face_rad), 0)}°<span class="unit">${g.tool_face_mode === "gravity" ? "GTF" : "MTF"}</span></td>
-      <td class="${ok ? "good" : "bad"}">${ok ? "yes" : "NO"}</td></tr>`;
+      <td>${fmt(deg360(g.tool_face_rad), 0)}°${plusMinus(g.tool_face_std_rad, 0)}<span class="unit">${g.tool_face_mode === "gravity" ? "GTF" : "MTF"}</span></td>
+      <td class="${ok ? "good" : "bad"}">${ok ? "yes" : "NO"}</td>
+      ${hitCells(hits.find((h) => h.index === g.index))}</tr>`;
   }).join("");
+}
+
+// ------------------------------------------------------------------ uncertainty
+// The guidance's ± (1σ, from the estimate's covariance) and the probability of passing within
+// the scoring radius and the user's radius of each target (the estimate's covariance carried
+// along the arc to the target; final once the bit passed the target's depth).
+let hitRadii = null; // {runId, scoring_m, user_m} from GET /api/scenario
+function plusMinus(stdRad, digits) {
+  if (stdRad === null || stdRad === undefined || !Number.isFinite(stdRad)) return "";
+  return `<span class="pm">±${fmt(stdRad * DEG, digits)}</span>`;
+}
+function pct(p) {
+  return p === null || p === undefined || !Number.isFinite(p) ? "—" : `${fmt(p * 100, 0)} %`;
+}
+function hitCells(h) {
+  if (!h) return `<td class="hit">—</td>`;
+  const title = `forecast miss ${fmt(h.miss_m * 1000, 1)} mm, σ ${fmt(h.sigma_m * 1000, 1)} mm`;
+  return `<td class="hit" title="${title}">${pct(h.probability)}`
+    + `<span class="pm">(${pct(h.probability_user)})</span></td>`;
+}
+function renderPassedHits(hits) {
+  const done = hits.filter((h) => h.at_depth);
+  const text = done.length
+    ? "at target depth: " + done.map((h) => `T${h.index + 1} ${pct(h.probability)} / ${pct(h.probability_user)}`).join(" · ")
+    : "";
+  setText("hits-passed", text);
+}
+async function renderHitRadii(status) {
+  if (hitRadii && hitRadii.runId === status.run_id) return;
+  hitRadii = { runId: status.run_id, scoring_m: null, user_m: null };
+  try {
+    const hit = (await (await fetch("/api/scenario")).json()).scenario.hit;
+    hitRadii = { runId: status.run_id, scoring_m: hit.scoring_radius_m, user_m: hit.user_radius_m };
+  } catch (e) {
+    console.warn("hit radii", e);
+  }
+  setText("hit-r", fmt(hitRadii.scoring_m === null ? null : hitRadii.scoring_m * 1000, 1));
+  setText("hit-r-user", fmt(hitRadii.user_m === null ? null : hitRadii.user_m * 1000, 1));
 }
 
 function renderAlarms(alarms) {
