@@ -94,9 +94,7 @@ def one_run(sc, seed: int, rows: dict[str, list[float]]) -> None:
         rows["estimate plus the walk"].append(abs(dls_to(pe + walk_i, te, k) - ref))
         rows["|estimate − truth| mm"].append(1000 * float(np.linalg.norm(pe - pt)))
         rows["|walk| mm"].append(1000 * float(np.linalg.norm(walk_i)))
-        rows["|estimate + walk − truth| mm"].append(
-            1000 * float(np.linalg.norm(pe + walk_i - pt))
-        )
+        rows["|estimate + walk − truth| mm"].append(1000 * float(np.linalg.norm(pe + walk_i - pt)))
         rows["|Δ hole direction| deg"].append(
             math.degrees(math.acos(max(-1.0, min(1.0, float(te @ tt)))))
         )

@@ -87,17 +87,15 @@ class RigFloorGuidance:
     def _record(self, k: int, t_s: float, est: Estimate, fix: Fix, log: SurveyLog) -> TargetPassed:
         dls = self.store.params.dls_rad_m
         targets = self.targets_i
-        entry = TargetPassed(
-            target=k,
-            t_s=t_s,
-            md_m=est.md_m,
-            estimate=guidance_for_targets(fix.bit_i, fix.tangent_i, targets, dls)[k:],
-        )
+        cov = position_direction_cov(est, self.store.params.alpha_rad)
+        estimate = guidance_for_targets(fix.bit_i, fix.tangent_i, targets, dls)
+        if cov is not None:
+            estimate = with_std(estimate, fix.bit_i, fix.tangent_i, cov)
+        entry = TargetPassed(target=k, t_s=t_s, md_m=est.md_m, estimate=estimate[k:])
         if fix.true_bit_i is not None:
             entry.truth = guidance_for_targets(fix.true_bit_i, fix.true_tangent_i, targets, dls)[k:]
         if len(log):
             entry.survey = survey_guidance(log, est, fix.tangent_i, targets, dls)[k:]
-        cov = position_direction_cov(est, self.store.params.alpha_rad)
         hit = self._hit(k, est, fix, cov, at_depth=True)
         if hit is not None:
             self._final[k] = hit

@@ -1,6 +1,7 @@
 """The end-of-well report of a run (SPEC §13): one self-contained HTML file, plots inlined as PNG.
 
-Outcome, scores and per-target misses, the guidance when the bit reached each target's depth, the
+Outcome, scores and per-target misses, the probability of hitting each target (and, in
+simulation, whether it came true), the guidance when the bit reached each target's depth, the
 plots (well path in 3-D, plan and section view; drilling curves; survey: inclination, azimuth and
 DLS against MD), the time in each state, the survey table with its quality figures, and the
 events (supervisor transitions with reasons, scenario events).
@@ -107,6 +108,78 @@ def _table(head: list[str], body: list[list], cls: str = "") -> str:
     return f'<table class="{cls}"><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table>'
 
 
+def _pm(std, fmt: str) -> str:
+    """' ± 1.9' for a finite 1σ, '' otherwise."""
+    if std is None or not math.isfinite(std):
+        return ""
+    return " ± " + fmt.format(std)
+
+
+def _hit_section(s: dict, sc) -> list[str]:
+    """The hit probability of each target (final at its depth, else the latest forecast) and,
+    in simulation, whether it came true, with the NEES of the final bit position."""
+    hits = s.get("hit_probability") or []
+    if not hits:
+        return []
+    grade = s.get("self_grade") or {}
+    radii = grade.get("radii_m") or (
+        [sc.hit.scoring_radius_m, sc.hit.user_radius_m] if sc is not None else [None, None]
+    )
+    r_s, r_u = (_f(None if r is None else 1000 * r, "{:.1f}") for r in radii)
+    actual = s.get("target_errors_actual")
+    body = []
+    for h in hits:
+        k = h["index"]
+        miss = None if not actual else actual[k]
+        came = "" if miss is None or radii[0] is None else _f(miss <= radii[0])
+        came_u = "" if miss is None or radii[1] is None else _f(miss <= radii[1])
+        body.append(
+            [
+                str(k + 1),
+                "at its depth" if h["at_depth"] else "forecast",
+                _f(100 * h["probability"], "{:.0f}"),
+                _f(100 * h["probability_user"], "{:.0f}"),
+                _f(1000 * h["miss_m"], "{:.1f}"),
+                _f(1000 * h["sigma_m"], "{:.1f}"),
+                came,
+                came_u,
+                _f(None if miss is None else 1000 * miss, "{:.1f}"),
+            ]
+        )
+    out = [
+        "<h2>Hit probability</h2>",
+        "<p class='note'>The probability that the hole passes within the scoring radius "
+        f"({r_s} mm) and the user's radius ({r_u} mm) of each target: the estimate's "
+        "covariance carried along the arc to the target, recorded as the estimated bit passed "
+        "the target's depth. In simulation the truth says whether it came true.</p>",
+        _table(
+            [
+                "target",
+                "when",
+                f"P ≤ {r_s} mm (%)",
+                f"P ≤ {r_u} mm (%)",
+                "forecast miss (mm)",
+                "σ (mm)",
+                f"true ≤ {r_s} mm",
+                f"true ≤ {r_u} mm",
+                "true miss (mm)",
+            ],
+            body,
+            cls="hits",
+        ),
+    ]
+    nees = grade.get("bit_position_nees")
+    if nees is not None:
+        lo, hi = grade["nees_band_95_one_run"]
+        out.append(
+            f"<p class='note'>Final bit position: estimated − true "
+            f"{1000 * grade['bit_position_error_m']:.1f} mm, σ "
+            f"{1000 * grade['bit_position_sigma_m']:.1f} mm; NEES {nees:.2f} (3 dof; a "
+            f"consistent filter gives [{lo:.2f}, {hi:.2f}] 95 % of the time).</p>"
+        )
+    return out
+
+
 def _guidance_rows(entry: dict) -> list[list]:
     out = []
     for src in ("estimate", "truth", "survey"):
@@ -118,7 +191,10 @@ def _guidance_rows(entry: dict) -> list[list]:
                     _f(entry["md_m"], "{:.3f}"),
                     src,
                     str(g["index"] + 1),
-                    "at depth" if at else _f(g["dls_required_deg_m"], "{:.1f}"),
+                    "at depth"
+                    if at
+                    else _f(g["dls_required_deg_m"], "{:.1f}")
+                    + _pm(g.get("dls_required_std_deg_m"), "{:.1f}"),
                     _f(g["bha_dls_deg_m"], "{:.1f}"),
                     "–" if at else _f(g["reachable"]),
                     _f(100 * g["distance_3d_m"], "{:.2f}"),
@@ -126,7 +202,9 @@ def _guidance_rows(entry: dict) -> list[list]:
                     _f(100 * g["along_hole_m"], "{:.2f}"),
                     _dir(g["azimuth_to_target_deg"], 1),
                     _f(g["inclination_to_target_deg"], "{:.1f}"),
-                    _dir(g["tool_face_deg"], 0) + f" ({g['tool_face_mode'][0]})",
+                    _dir(g["tool_face_deg"], 0)
+                    + _pm(g.get("tool_face_std_deg"), "{:.0f}")
+                    + f" ({g['tool_face_mode'][0]})",
                 ]
             )
     return out
@@ -210,14 +288,17 @@ def end_of_well_html(result: RunResult, plot_dir: str | Path | None = None) -> s
         )
     )
 
+    parts.extend(_hit_section(s, sc))
+
     # guidance
     g = s.get("guidance_at_targets") or []
     if g:
         parts.append("<h2>Guidance when the bit reached each target's depth</h2>")
         parts.append(
             "<p class='note'>From the estimate (what the rig knows), the truth (simulation) and "
-            "the last survey projected to the bit. Tool face: (g) gravity, from high side; (m) "
-            "magnetic, azimuth of the bend.</p>"
+            "the last survey projected to the bit; ± one standard deviation from the estimate's "
+            "covariance. Tool face: (g) gravity, from high side; (m) magnetic, azimuth of the "
+            "bend.</p>"
         )
         rows = [r for e in g for r in _guidance_rows(e)]
         parts.append(

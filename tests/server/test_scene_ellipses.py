@@ -82,8 +82,10 @@ def test_a_run_draws_an_ellipse_at_every_target_and_survey_station(surveyed_run)
             # across the hole, to the float32 the scene sends (~5e-8 m at 0.8 m)
             assert np.abs(off @ r.station.tangent_i).max() < 1e-7 + 1e-3 * np.abs(off).max()
         # the deeper stations are less certain (the error model's errors add up)
-        size = [np.linalg.norm(np.asarray(n.points).reshape(-1, 3) - r.position_i, axis=1).max()
-                for r, n in zip(recs, view.stations, strict=True)]
+        size = [
+            np.linalg.norm(np.asarray(n.points).reshape(-1, 3) - r.position_i, axis=1).max()
+            for r, n in zip(recs, view.stations, strict=True)
+        ]
         assert size[-1] > size[0]
         # unchanged hits and survey: nothing redrawn; a new run removes every node
         before = [view.targets[0][0], view.stations[0]]
