@@ -15,6 +15,8 @@ buttons) is guarded:
   cross-origin without the browser asking first), even when the action takes no fields.
 
 Refusals: 401 (no or wrong token), 403 (foreign origin), 415 (not JSON), each with a message.
+A request that no endpoint takes (an unknown path, a method the path does not take) is left to
+the app's 404 or 405: it cannot change anything.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ import os
 import secrets
 from dataclasses import dataclass, field
 from urllib.parse import urlsplit
+
+from server.http_errors import allowed_methods
 
 TOKEN_ENV = "DRILLTWIN_TOKEN"
 TOKEN_HEADER = "x-drilltwin-token"
@@ -164,7 +168,7 @@ class ActionGuard:
         self.policy = policy
 
     async def __call__(self, scope, receive, send) -> None:
-        if scope["type"] == "http":
+        if scope["type"] == "http" and _routed(scope):
             headers = {
                 k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]
             }
@@ -175,6 +179,12 @@ class ActionGuard:
                 await send_json_error(send, got[0], got[1], bearer=got[0] == 401)
                 return
         await self.app(scope, receive, send)
+
+
+def _routed(scope) -> bool:
+    """Does an endpoint take this method at this path? A request none takes changes nothing:
+    the app answers it (404, or 405 with `Allow`) rather than the guard."""
+    return scope["method"] in allowed_methods(scope["app"], scope["path"])
 
 
 async def send_json_error(send, status: int, message: str, bearer: bool = False) -> None:

@@ -33,8 +33,10 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from server import resources
 from server.access import AccessPolicy, ActionGuard, make_policy
 from server.downloads import content_disposition
-from server.http_errors import OptionsAnswer, http_error
+from server.http_errors import HeadAsGet, OptionsAnswer, http_error
 from server.limits import BodyLimit
+from server.openapi_doc import documented
+from server.openapi_doc import install as install_openapi
 from server.outputs.end_of_well import end_of_well_html
 from server.planner.api import add_plan_routes
 from server.planner.jobs import PlanJobs
@@ -42,7 +44,6 @@ from server.schema import (
     ActionReply,
     BentAngleBody,
     ControllerBody,
-    ErrorReply,
     FramesPage,
     LiveState,
     NoFields,
@@ -107,26 +108,6 @@ def _reply(session: Session, res: ActionResult) -> JSONResponse:
     if not res.ok:
         body["detail"] = res.message
     return JSONResponse(body, status_code=res.code)
-
-
-_WHY = {
-    400: "malformed JSON",
-    401: "no or wrong control token",
-    403: "the request comes from another origin",
-    404: "no such bundled scenario",
-    409: "not allowed now (the reason)",
-    413: "the body is larger than 1 MB",
-    415: "the body is not application/json",
-    422: "a field is invalid (named in `detail`; each in `errors`)",
-    503: "the session is not running or did not answer in time",
-}
-
-
-def documented(*codes: int, ok: dict | None = None) -> dict:
-    """OpenAPI `responses` for an endpoint: its 200 and each refusal it can answer with."""
-    out: dict = {200: ok} if ok else {}
-    out.update({c: {"model": ErrorReply, "description": _WHY[c]} for c in codes})
-    return out
 
 
 def _loc(loc) -> str:
@@ -213,6 +194,7 @@ def create_app(settings: Settings) -> FastAPI:
     app.state.feeds_ended = False
     app.add_middleware(ActionGuard, policy=access)
     app.add_middleware(OptionsAnswer)
+    app.add_middleware(HeadAsGet)
     app.add_middleware(BodyLimit)  # outermost: a huge body is refused before anything reads it
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(StarletteHTTPException, http_error)
@@ -331,7 +313,8 @@ def create_app(settings: Settings) -> FastAPI:
             return _reply(session, got)
         return _reply(session, await asyncio.wrap_future(got))
 
-    replies = documented(400, 401, 403, 404, 409, 413, 415, 422, 503, ok={"model": ActionReply})
+    # 400, 401, 403, 413, 415 and 422 are added by rule (server/openapi_doc.py)
+    replies = documented(409, 503, ok={"model": ActionReply})
 
     @app.post("/api/actions/start", tags=["actions"], responses=replies)
     async def start(_: Annotated[NoFields, Body()]) -> JSONResponse:
@@ -406,7 +389,11 @@ def create_app(settings: Settings) -> FastAPI:
             )
         return await rebuild("path method", {"path": {"method": body.method}})
 
-    @app.post("/api/actions/scenario", tags=["actions"], responses=replies)
+    @app.post(
+        "/api/actions/scenario",
+        tags=["actions"],
+        responses=documented(404, 409, 503, ok=replies[200]),
+    )
     async def load(body: ScenarioBody) -> JSONResponse:
         """Load a scenario: a bundled one by name, or one given as JSON or as YAML text."""
         given = [k for k in ("name", "scenario", "yaml") if getattr(body, k) is not None]
@@ -435,6 +422,7 @@ def create_app(settings: Settings) -> FastAPI:
     _add_deliverables(app, session)
     add_plan_routes(app, plan_jobs)  # /api/plans: plan jobs in worker processes
     app.state.plan_jobs = plan_jobs
+    install_openapi(app, access)  # every refusal the request rules give, documented
 
     # ------------------------------------------------------------------ the page
     web = resources.web_dir()

@@ -11,6 +11,11 @@ from server.access import send_json_error
 from sim_core.config import MAX_SCENARIO_FILE_BYTES
 
 MAX_BODY_BYTES = MAX_SCENARIO_FILE_BYTES  # a scenario as YAML text, at most as large as a file
+# The longest scenario YAML text a body takes (characters): even with every character escaped
+# in JSON (a surrogate pair, "\\ud83d\\ude00": 12 bytes) such a body stays under MAX_BODY_BYTES,
+# so a longer text is refused as that field (422), never as a too-large body (413). A bundled
+# scenario is under 3,000 characters.
+MAX_YAML_CHARS = (MAX_BODY_BYTES - 1_000) // 12
 
 
 class _TooLarge(Exception):

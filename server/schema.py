@@ -26,11 +26,11 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from server.limits import MAX_YAML_CHARS
 from server.riglink.jsonlines import measurement_schema
 from server.riglink.status import LinkStatus
 from sim_core.config import (
     MAX_NAME_CHARS,
-    MAX_SCENARIO_FILE_BYTES,
     MAX_SEED,
     MAX_TARGETS,
     ControllerConfig,
@@ -371,8 +371,8 @@ class ScenarioBody(_Body):
     scenario: dict = Field(None, description="scenario fields as in a scenario file")  # type: ignore[assignment]
     yaml: str = Field(
         None,  # type: ignore[assignment]
-        max_length=MAX_SCENARIO_FILE_BYTES,
-        description="a scenario file's text",
+        max_length=MAX_YAML_CHARS,
+        description=f"a scenario file's text (at most {MAX_YAML_CHARS:,} characters)",
     )
 
 

@@ -18,6 +18,7 @@ from typing import Annotated
 from fastapi import FastAPI, Query
 from fastapi.responses import FileResponse, JSONResponse
 
+from server.openapi_doc import documented
 from server.planner.errors import PlanError
 from server.planner.files import DISTRIBUTIONS_PNG, PATHS_PNG, PLAN_CSV, RECOMMENDED
 from server.planner.jobs import PlanBusy, PlanJobs
@@ -33,7 +34,8 @@ FILES = {
 
 
 def _err(code: int, msg: str) -> JSONResponse:
-    return JSONResponse({"detail": msg}, status_code=code)
+    """A refusal in the service's one shape (server.schema.ErrorReply)."""
+    return JSONResponse({"ok": False, "detail": msg}, status_code=code)
 
 
 def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
@@ -42,12 +44,18 @@ def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
     def no_job(jid: str) -> JSONResponse:
         return _err(404, f"id: no plan {jid!r}")
 
-    @app.post("/api/plans", tags=["plans"], status_code=202, summary="Start a plan job")
+    @app.post(
+        "/api/plans",
+        tags=["plans"],
+        status_code=202,
+        summary="Start a plan job",
+        responses=documented(409),
+    )
     async def start_plan(body: PlanRequest) -> JSONResponse:
         """Plan the options for a set of targets in worker processes (one plan at a time per
         server; 409 while one runs; 422 names the field of a bad or too large request)."""
         try:
-            job = await asyncio.to_thread(jobs.start, body.model_dump(mode="json"))
+            job = await asyncio.to_thread(jobs.start, body.model_dump(mode="json", exclude_none=True))
         except PlanError as exc:
             return _err(422, str(exc))
         except PlanBusy as exc:
@@ -60,21 +68,36 @@ def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
     def list_plans() -> dict:
         return {"plans": [j.as_dict(with_plan=False) for j in jobs.list()]}
 
-    @app.get("/api/plans/{jid}", tags=["plans"], summary="A plan's status, progress and results")
+    @app.get(
+        "/api/plans/{jid}",
+        tags=["plans"],
+        summary="A plan's status, progress and results",
+        responses=documented(404),
+    )
     def get_plan(jid: str) -> JSONResponse:
         job = jobs.get(jid)
         if job is None:
             return no_job(jid)
         return JSONResponse(job.as_dict())
 
-    @app.delete("/api/plans/{jid}", tags=["plans"], summary="Cancel a plan (partial plan stays)")
+    @app.delete(
+        "/api/plans/{jid}",
+        tags=["plans"],
+        summary="Cancel a plan (partial plan stays)",
+        responses=documented(404),
+    )
     async def cancel_plan(jid: str) -> JSONResponse:
         job = await asyncio.to_thread(jobs.cancel, jid)
         if job is None:
             return no_job(jid)
         return JSONResponse(job.as_dict(with_plan=False))
 
-    @app.get("/api/plans/{jid}/scenario", tags=["plans"], summary="The scenario of an option")
+    @app.get(
+        "/api/plans/{jid}/scenario",
+        tags=["plans"],
+        summary="The scenario of an option",
+        responses=documented(404, 409),
+    )
     def plan_scenario(
         jid: str,
         option: Annotated[str | None, Query(description="option key; default: recommended")] = None,
@@ -99,7 +122,12 @@ def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
         sc = sc.model_copy(update={"name": f"plan-{o.key}"})
         return JSONResponse({"option": o.as_dict(), "scenario": sc.model_dump(mode="json")})
 
-    @app.get("/api/plans/{jid}/files/{name}", tags=["plans"], summary="A file of the plan")
+    @app.get(
+        "/api/plans/{jid}/files/{name}",
+        tags=["plans"],
+        summary="A file of the plan",
+        responses=documented(404, ok={"content": {t: {} for t in sorted(set(FILES.values()))}}),
+    )
     def plan_file(jid: str, name: str):
         job = jobs.get(jid)
         if job is None:

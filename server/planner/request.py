@@ -28,10 +28,17 @@ class PlanRequest(BaseModel):
     """What to plan. Give `targets` (a competition-day base scenario is built around them) or
     `scenario` (a whole scenario as data, whose targets and settings are the base)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # strict: the JSON Schema is the rule (no "5" for 5); exactly one of targets or scenario
+    model_config = ConfigDict(
+        extra="forbid",
+        frozen=True,
+        strict=True,
+        json_schema_extra={"oneOf": [{"required": ["targets"]}, {"required": ["scenario"]}]},
+    )
 
-    targets: list[list[float]] | None = Field(None, description="[[x, y, z], …] in {I}, m")
-    scenario: dict | None = Field(None, description="a base scenario (as in a scenario file)")
+    # not nullable: a field given is the one meant (exactly one of the two, says `oneOf`)
+    targets: list[list[float]] = Field(None, description="[[x, y, z], …] in {I}, m")  # type: ignore[assignment]
+    scenario: dict = Field(None, description="a base scenario (as in a scenario file)")  # type: ignore[assignment]
     bent_angles: list[float] = Field(
         default_factory=lambda: list(DEFAULT_BENT_ANGLES), min_length=1, max_length=20
     )

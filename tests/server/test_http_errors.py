@@ -7,7 +7,7 @@ from __future__ import annotations
 import jsonschema
 import pytest
 
-from server.app import ErrorReply
+from server.schema import ErrorReply
 
 JSON = {"content-type": "application/json"}
 
