@@ -13,6 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from server.cli_options import add_listen_options
+
 EXIT_USAGE = 2
 
 
@@ -120,24 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="scenario YAML file, or the name of a bundled one (default: s3-competition-noisy, "
         "S3 with full noise)",
     )
-    s.add_argument(
-        "--host",
-        default="127.0.0.1",
-        help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0: every "
-        "interface, and then actions need the control token)",
-    )
-    s.add_argument(
-        "--port",
-        type=int,
-        default=8000,
-        help="port of the REST API, the docs and the rig-floor page (default 8000)",
-    )
-    s.add_argument(
-        "--viser-port",
-        type=int,
-        default=8080,
-        help="port of the 3-D view (default 8080; the next free one if busy)",
-    )
+    add_listen_options(s)
     s.add_argument(
         "--speed", type=float, default=10.0, help="real time × speed, 1 to 200 (default 10)"
     )

@@ -55,7 +55,9 @@ def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
         """Plan the options for a set of targets in worker processes (one plan at a time per
         server; 409 while one runs; 422 names the field of a bad or too large request)."""
         try:
-            job = await asyncio.to_thread(jobs.start, body.model_dump(mode="json", exclude_none=True))
+            job = await asyncio.to_thread(
+                jobs.start, body.model_dump(mode="json", exclude_none=True)
+            )
         except PlanError as exc:
             return _err(422, str(exc))
         except PlanBusy as exc:

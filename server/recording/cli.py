@@ -8,19 +8,20 @@ import sys
 import time
 from pathlib import Path
 
+from server.cli_options import add_listen_options
+
 EXIT_USAGE = 2
 
 
 def add_parsers(subparsers) -> None:
     """Add `replay` and `export` to the drilltwin command line."""
+
     r = subparsers.add_parser(
         "replay", help="play a recording back through the rig-floor page and the 3-D view"
     )
     r.add_argument("file", help="recording (.sqlite)")
     r.add_argument("--speed", type=float, default=1.0, help="real time × speed (default 1)")
-    r.add_argument("--host", default="127.0.0.1")
-    r.add_argument("--port", type=int, default=8000)
-    r.add_argument("--viser-port", type=int, default=8080)
+    add_listen_options(r)
     r.add_argument(
         "--print", action="store_true", help="print the run (a line a second) instead of serving it"
     )

@@ -27,8 +27,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     e = subparsers.add_parser(
         "emulate-rig", help="serve the simulated rig over OPC UA, WITS0 or JSON (a virtual rig)"
     )
-    e.add_argument("--protocol", required=True, choices=sorted(DEFAULT_PORTS))
-    e.add_argument("--host", default="127.0.0.1")
+    e.add_argument(
+        "--protocol",
+        required=True,
+        choices=sorted(DEFAULT_PORTS),
+        help=f"what to serve the rig's signals as: {', '.join(sorted(DEFAULT_PORTS))}",
+    )
+    e.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine)"
+    )
     e.add_argument("--port", type=int, help="port (default opcua 4840, wits0 5001, json 8765)")
     e.add_argument("--scenario", help="scenario YAML (default: S3 with full noise)")
     e.add_argument("--seed", type=int, help="override the scenario's seed")

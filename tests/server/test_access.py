@@ -123,10 +123,13 @@ def test_live_service_with_token(fresh):
 
 
 def test_openapi_documents_the_refusals(fresh):
-    _, c = fresh()
+    _, c = fresh()  # loopback, no token: 401 cannot happen, so it is not documented
     spec = c.get("/openapi.json").json()
     responses = spec["paths"]["/api/actions/jam"]["post"]["responses"]
-    assert {"401", "403", "415"} <= set(responses)
+    assert {"403", "415"} <= set(responses) and "401" not in responses
+    _, c = fresh(access=AccessPolicy(TOKEN))
+    op = c.get("/openapi.json").json()["paths"]["/api/actions/jam"]["post"]
+    assert {"401", "403", "415"} <= set(op["responses"]) and op["security"]
 
 
 def test_serve_rejects_a_short_token(capsys):

@@ -136,15 +136,30 @@ def test_version():
     assert r.stdout.split()[1][0].isdigit() or "unknown" in r.stdout
 
 
-def test_every_option_has_help():
+def _commands(parser: argparse.ArgumentParser, path: str = "drilltwin"):
+    """(path, parser) for every command and subcommand, walking the argparse tree."""
+    yield path, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helped = {a.dest for a in action._choices_actions}
+            for name, sub in action.choices.items():
+                assert name in helped, f"{path} {name}: no help for the subcommand"
+                yield from _commands(sub, f"{path} {name}")
+
+
+def test_every_option_of_every_command_has_help():
     from server.cli import build_parser
 
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    for name in ("run", "serve"):
-        for action in sub.choices[name]._actions:
-            if action.option_strings or action.dest != "help":
-                assert action.help, f"{name} {action.option_strings or action.dest}: no help"
+    seen = set()
+    for path, parser in _commands(build_parser()):
+        seen.add(path)
+        for action in parser._actions:
+            if isinstance(action, argparse._HelpAction | argparse._SubParsersAction):
+                continue
+            name = "/".join(action.option_strings) or action.dest
+            assert action.help and action.help != argparse.SUPPRESS, f"{path} {name}: no help"
+    for command in ("run", "serve", "emulate-rig", "replay", "export", "plan"):
+        assert f"drilltwin {command}" in seen
 
 
 def test_bundled_scenario_by_name(tmp_path):

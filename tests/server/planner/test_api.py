@@ -119,3 +119,45 @@ def test_plan_job_lifecycle(srv):
     c.delete(f"/api/plans/{r.json()['id']}")
     listed = c.get("/api/plans").json()["plans"]
     assert [j["id"] for j in listed][:2] == [jid, jid2]
+
+
+def test_every_refusal_is_an_error_reply_as_documented(srv):
+    """The plan routes refuse in the service's one shape, each status in the OpenAPI document
+    with that shape (a 422 from the body's validation and one from the request's rules alike)."""
+    import jsonschema
+
+    from server.schema import ErrorReply
+
+    _, c = srv
+    spec = c.get("/openapi.json").json()
+
+    def conforms(r: httpx.Response, path: str, method: str) -> None:
+        doc = spec["paths"][path][method]["responses"][str(r.status_code)]
+        schema = doc["content"]["application/json"]["schema"]
+        jsonschema.validate(r.json(), {**schema, "components": spec["components"]})
+        ErrorReply.model_validate(r.json())
+
+    for body in ({}, {"scenario": None}, {"targets": S3, "seeds": "2"}, SMALL | {"seeds": 60}):
+        r = c.post("/api/plans", json=body)
+        assert r.status_code == 422 and r.json()["ok"] is False, (body, r.text)
+        conforms(r, "/api/plans", "post")
+    # the JSON Schema says so too: exactly one of targets and scenario, neither null
+    req = spec["paths"]["/api/plans"]["post"]["requestBody"]["content"]["application/json"]
+    for body in ({}, {"scenario": None}, {"targets": S3, "scenario": {}}):
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(body, {**req["schema"], "components": spec["components"]})
+    r = c.post("/api/plans", content=b"{", headers={"content-type": "application/json"})
+    assert r.status_code == 400
+    conforms(r, "/api/plans", "post")
+    r = c.post("/api/plans", content=b"targets=1")
+    assert r.status_code == 415
+    conforms(r, "/api/plans", "post")
+    for path, doc_path, method in (
+        ("/api/plans/nope", "/api/plans/{jid}", "get"),
+        ("/api/plans/nope", "/api/plans/{jid}", "delete"),
+        ("/api/plans/nope/scenario", "/api/plans/{jid}/scenario", "get"),
+        ("/api/plans/nope/files/plan.csv", "/api/plans/{jid}/files/{name}", "get"),
+    ):
+        r = c.request(method.upper(), path)
+        assert r.status_code == 404 and "nope" in r.json()["detail"], r.text
+        conforms(r, doc_path, method)
