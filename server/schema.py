@@ -268,6 +268,11 @@ class RunStatus(BaseModel):
     )
     mirror: LinkStatus | None = Field(None, description="the rig link's status (mirror mode)")
     recording: str | None = Field(None, description="the SQLite file this run is recorded to")
+    shadow: dict[str, Any] | None = Field(
+        None,
+        description="shadow mode's thresholds in display units ({threshold, unit} for wob N, "
+        "inc °, az ° × sin(inc), depth cm), its window_s and horizon_s; null when off",
+    )
 
 
 class LiveState(BaseModel):

@@ -15,20 +15,40 @@ import time
 
 import pytest
 
+from server import resources
+from server.riglink.connect import open_link
+from server.riglink.mirror import MirrorSource
 from server.riglink.testing import EmulatorProcess, free_port
-from sim_core.config import ShadowConfig
+from server.session import mirror_scenario
+from sim_core.config import ShadowConfig, load_scenario
+from sim_core.twin import Twin
 from tests.conftest import ROOT
 from tests.server.riglink.test_serve_mirror import _get, wait_until
 
 pytestmark = pytest.mark.slow
-SPEED = "3"
+SPEED = "2"
 CFG = ShadowConfig()
 
 
-def _mirror_frames(emu_url: str, run_s: float) -> tuple[list[dict], dict]:
-    """Run `serve --rig` on the emulator for `run_s` of wall time; its Frames and last state."""
+def _all_frames(base: str) -> list[dict]:
+    frames, since = [], -1.0
+    while True:
+        page = _get(f"{base}/api/frames?since={since}&limit=1000")
+        frames += page["frames"]
+        if not page["frames"] or page["next_since"] is None:
+            return frames
+        since = page["next_since"]
+
+
+def _ticks(where: dict) -> int:
+    st = _get(where["url"] + "/api/state") if "url" in where else None
+    return st["status"]["tick"] if st else 0
+
+
+def _mirror_frames(emu_url: str, done, where: dict) -> tuple[list[dict], dict]:
+    """Run `serve --rig` on the emulator until `done()`; its Frames and last state."""
     port = free_port()
-    base = f"http://127.0.0.1:{port}"
+    base = where["url"] = f"http://127.0.0.1:{port}"
     cmd = [sys.executable, "-m", "server.cli", "serve", "--rig", emu_url]
     cmd += ["--port", str(port), "--viser-port", "0"]
     srv = subprocess.Popen(
@@ -38,14 +58,19 @@ def _mirror_frames(emu_url: str, run_s: float) -> tuple[list[dict], dict]:
         env=dict(os.environ, PYTHONPATH=str(ROOT)),
     )
     try:
-        _, st = wait_until(lambda: (s := _get(base + "/api/state")) and s["frame"] and s, 90)
+        _, st = wait_until(lambda: (s := _get(base + "/api/state")) and s["frame"] and s, 120)
         assert st is not None, "serve --rig did not come up"
-        time.sleep(run_s)
-        frames = _get(base + "/api/frames?since=-1&limit=1000")["frames"]
-        return frames, _get(base + "/api/state")
+        t, _ = wait_until(done, 180, every=0.5)
+        assert t is not None
+        return _all_frames(base), _get(base + "/api/state")
     finally:
         srv.terminate()
         srv.wait(10)
+
+
+def _samples(log) -> int:
+    """Samples the emulator has sent so far (its truth log's lines)."""
+    return log.read_text().count("\n") if log.exists() else 0
 
 
 def _peak(frames: list[dict]) -> dict[str, float]:
@@ -60,8 +85,9 @@ def _peak(frames: list[dict]) -> dict[str, float]:
 
 def test_healthy_rig_small_residuals_no_alarm():
     with EmulatorProcess("opcua", "--speed", SPEED) as emu:
-        frames, st = _mirror_frames(emu.url, 25.0)
-    assert len(frames) >= 300  # ≥ 30 s of the rig's clock, into vertical drilling
+        base = {}
+        frames, st = _mirror_frames(emu.url, lambda: _ticks(base) >= 400, base)
+    assert len(frames) >= 400  # ≥ 40 s of the rig's clock, into vertical drilling
     assert all(f["shadow"]["inputs"] == "setpoints" for f in frames)  # the rig's set-points
     assert sum(f["on_bottom"] for f in frames) >= 100  # the rig drills: WOB on, the hole deepens
     assert frames[-1]["est_md_m"] > frames[0]["est_md_m"] + 0.002
@@ -76,31 +102,52 @@ def test_healthy_rig_small_residuals_no_alarm():
     assert st["status"]["shadow"]["wob"]["threshold"] == CFG.wob_threshold_n
 
 
+def _mirror_in_process(url: str, done) -> list:
+    """A mirroring twin on a link in this process (it is up in a moment, before the fault)."""
+    sc = load_scenario(resources.bundled_scenarios()[resources.DEFAULT_SCENARIO])
+    link = open_link(url, sc)
+    link.start(wait_s=15)
+    frames = []
+    try:
+        source = MirrorSource(link, sc.dt_s)
+        twin = Twin(mirror_scenario(sc), source=source)
+        deadline = time.monotonic() + 240
+        while not done() and time.monotonic() < deadline:
+            for _ in range(source.ticks_due()):
+                frames.append(twin.step())
+            time.sleep(0.02)
+        assert done(), "the emulator did not get that far"
+        return frames
+    finally:
+        link.stop()
+
+
 @pytest.mark.parametrize(
     ("protocol", "fault", "signal"), [("opcua", "wob_bias", "wob"), ("json", "inc_drift", "inc")]
 )
 def test_sensor_fault_alarms_that_signal_only(protocol, fault, signal, tmp_path):
     log = tmp_path / "truth.jsonl"
-    args = ("--speed", SPEED, "--fault", fault, "--fault-every", "300")  # at 30 s, then stays
+    every = 300  # the fault comes at 30 s of the rig's clock, then stays
+    args = ("--speed", SPEED, "--fault", fault, "--fault-every", str(every))
     with EmulatorProcess(protocol, *args, truth_log=log) as emu:
-        frames, _ = _mirror_frames(emu.url, 30.0)
-    sent = [json.loads(line) for line in log.read_text().splitlines()]
+        frames = _mirror_in_process(emu.url, lambda: _samples(log) > every + 250)
+    sent = [json.loads(line) for line in log.read_text().splitlines() if line.endswith("}")]
     k_fault = next(r["k"] for r in sent if r["fault"] == fault)
     by_sent = {(round(r["sent"]["wob_n"], 6), round(r["sent"]["hm_pos_m"], 6)): r for r in sent}
-    k_of = [by_sent.get((round(f["wob_n"], 6), round(f["hm_pos_m"], 6))) for f in frames]
-    matched = [(r["k"], f) for r, f in zip(k_of, frames, strict=True) if r is not None]
+    k_of = [by_sent.get((round(f.wob_n, 6), round(f.hm_pos_m, 6))) for f in frames]
+    matched = [(r["k"], f.shadow) for r, f in zip(k_of, frames, strict=True) if r is not None]
     assert len(matched) >= 0.9 * len(frames)
-    before = [f for k, f in matched if k < k_fault]
-    after = [f for k, f in matched if k >= k_fault]
-    assert len(before) >= 50 and len(after) >= 100, (len(before), len(after))
-    assert not any(f["shadow"]["alarms"] for f in before)
-    t0 = after[0]["t_s"]
-    first = next(f["t_s"] for f in after if f["shadow"]["alarms"])
-    assert first - t0 < CFG.horizon_s, first - t0
+    before = [(k, s) for k, s in matched if k < k_fault]
+    after = [(k, s) for k, s in matched if k >= k_fault]
+    assert len(before) >= 50 and len(after) >= 200, (len(before), len(after))
+    assert all(s.inputs == "setpoints" for _, s in matched)
+    assert not any(s.alarms for _, s in before)
+    k_first = next(k for k, s in after if s.alarms)
+    assert (k_first - k_fault) * 0.1 < CFG.horizon_s, k_first - k_fault
     # that signal only, within the horizon after the first alarm (a drift left to grow past
     # ~3° also pulls the EKF's bias estimate and, some 15 s on, the azimuth residual)
-    soon = [f for f in after if f["t_s"] < first + CFG.horizon_s]
-    raised = {a for f in soon for a in f["shadow"]["alarms"]}
+    soon = [s for k, s in after if k < k_first + CFG.horizon_s / 0.1]
+    raised = {a for s in soon for a in s.alarms}
     assert raised == {signal}, raised
     if fault == "wob_bias":  # a load-cell offset touches nothing else, however long it lasts
-        assert {a for f in after for a in f["shadow"]["alarms"]} == {"wob"}
+        assert {a for _, s in after for a in s.alarms} == {"wob"}
