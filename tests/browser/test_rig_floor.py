@@ -123,3 +123,22 @@ def test_viser_client_screenshot_legend_plots_and_a_clean_console(browser_ctx, l
     page.close()
     bad = [m for m in console if "Invalid array length" in m or m.startswith("pageerror")]
     assert not bad, bad
+
+
+def test_shadow_residuals_are_plotted(browser_ctx, live):
+    page = browser_ctx.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(live.url + "/")
+    page.wait_for_selector("#shadow-box:not([hidden])")
+    page.wait_for_function(
+        "document.querySelectorAll('#shadow-body tr').length === 4 && [...document"
+        ".querySelectorAll('#shadow-body polyline')].every(p => p.getAttribute('points')"
+        ".split(' ').length > 5)"
+    )
+    rows = [_text(page, f"#shadow-body tr[data-signal='{k}']") for k in ("wob", "inc", "depth")]
+    assert "/ 15.0 N" in rows[0] and "/ 1.50 °" in rows[1] and "cm" in rows[2], rows
+    assert "from commands" in _text(page, "#shadow-inputs")  # the simulated rig follows them
+    assert not page.query_selector_all("#shadow-body tr.bad")  # a healthy run: no alarm
+    assert not errors, errors
+    page.close()
