@@ -314,3 +314,116 @@ def condense(
     m0 = m_0.reshape((nd, 1))
     _backward(a, m0, n)
     return f
+
+
+@_jit
+def merit(w, x0, rop, hs, n, c, substeps, theta, r, w_band, slack_reg, g):
+    """The merit's data at w: g (as `constraints`) and returns f = ½·|r|² + w_band·Σs + ½·ρ·|s|²
+    for the residuals r at w."""
+    constraints(w, x0, rop, hs, n, c, substeps, theta, g)
+    isl = NX * n + NU * c
+    f = 0.0
+    for i in range(r.shape[0]):
+        f += r[i] * r[i]
+    ssum = 0.0
+    ssq = 0.0
+    for k in range(n):
+        s = w[isl + k]
+        ssum += s
+        ssq += s * s
+    return 0.5 * f + (w_band * ssum + 0.5 * slack_reg * ssq)
+
+
+@_jit
+def violation(g, lbg, ubg):
+    """‖constraint violation‖₁ of g against [lbg, ubg]."""
+    v = 0.0
+    for i in range(g.shape[0]):
+        if g[i] < lbg[i]:
+            v += lbg[i] - g[i]
+        elif g[i] > ubg[i]:
+            v += g[i] - ubg[i]
+    return v
+
+
+@_jit
+def qp_bounds(band0, lbg_band, ubg_band, w_z, lbw_z, ubw_z, lba, uba, lbx, ubx):
+    """The condensed QP's bounds: the band rows less their value at dz = 0, the moves' and
+    slacks' bounds less their value at w."""
+    for i in range(band0.shape[0]):
+        lba[i] = lbg_band[i] - band0[i]
+        uba[i] = ubg_band[i] - band0[i]
+    for i in range(w_z.shape[0]):
+        lbx[i] = lbw_z[i] - w_z[i]
+        ubx[i] = ubw_z[i] - w_z[i]
+
+
+@_jit
+def recover(tx, t0, m_z, m_b, m_0, dz, lam_band, dw):
+    """The full step dw = [tx·dz + t0, dz] and the largest multiplier, max(|λ_dyn|, |λ_band|)
+    with λ_dyn = m_z·dz + m_b·λ_band + m_0."""
+    nd, nz = tx.shape
+    lam_max = 0.0
+    for i in range(nd):
+        s = t0[i]
+        lam = m_0[i]
+        for q in range(nz):
+            s += tx[i, q] * dz[q]
+            lam += m_z[i, q] * dz[q]
+        for q in range(lam_band.shape[0]):
+            lam += m_b[i, q] * lam_band[q]
+        dw[i] = s
+        lam_max = max(lam_max, abs(lam))
+    for q in range(nz):
+        dw[nd + q] = dz[q]
+    for q in range(lam_band.shape[0]):
+        lam_max = max(lam_max, abs(lam_band[q]))
+    return lam_max
+
+
+@_jit
+def _near(v, lo, hi, tol):
+    """v within [lo, hi] widened by tol·(1 + |bound|)."""
+    return v >= lo - tol * (1.0 + abs(lo)) and v <= hi + tol * (1.0 + abs(hi))
+
+
+@_jit
+def qp_optimal(h, g, a_t, x, lam_a, lam_x, lba, uba, lbx, ubx, tol):
+    """Whether (x, λ_a, λ_x) is an optimum of the convex QP min ½xᵀhx + gᵀx, lba ≤ a·x ≤ uba,
+    lbx ≤ x ≤ ubx (CasADi's signs: h·x + g + aᵀ·λ_a + λ_x = 0, λ < 0 at a lower bound, > 0 at
+    an upper one): stationarity relative to the gradient's size, feasibility, the multipliers'
+    signs and complementarity, each to tol. A convex QP's KKT point is its solution, so this
+    certifies a solve without asking the solver (its statistics cost more than the check)."""
+    nz = x.shape[0]
+    nb = lam_a.shape[0]
+    scale = 1.0
+    stat = 0.0
+    for p in range(nz):
+        hx = 0.0
+        for q in range(nz):
+            hx += h[p, q] * x[q]
+        s = hx + g[p] + lam_x[p]
+        for i in range(nb):
+            s += a_t[p, i] * lam_a[i]
+        scale = max(scale, abs(hx), abs(g[p]))
+        stat = max(stat, abs(s))
+    if not stat <= tol * scale:  # (also false for NaN)
+        return False
+    for p in range(nz):
+        if not _near(x[p], lbx[p], ubx[p], tol):
+            return False
+        if lam_x[p] < 0.0 and not _near(x[p], lbx[p], lbx[p], tol):
+            return False
+        if lam_x[p] > 0.0 and not _near(x[p], ubx[p], ubx[p], tol):
+            return False
+    for i in range(nb):
+        ax = 0.0
+        for p in range(nz):
+            ax += a_t[p, i] * x[p]
+        if not _near(ax, lba[i], uba[i], tol):
+            return False
+        if lam_a[i] < 0.0 and not _near(ax, lba[i], lba[i], tol):
+            return False
+        if lam_a[i] > 0.0 and not _near(ax, uba[i], uba[i], tol):
+            return False
+    return True

@@ -64,6 +64,8 @@ _SLACK_REG = 1e-4
 _TOL_DEC = 1e-6  # SQP: stop when the merit's predicted decrease is below this (relative)
 _TOL_VIOL = 1e-8  # … and the shooting and band constraints are met to this (ℓ1)
 _ALPHA_MIN = 1e-3  # smallest line-search step
+_KKT_TOL = 1e-8  # compiled path: a QP solve whose KKT conditions hold to this is certified
+_CERTIFIED = {"success": True, "return_status": "certified"}
 
 
 class NMPC(PredictiveController):
@@ -264,7 +266,17 @@ class NMPC(PredictiveController):
         )
         self._views = self.sqp_data.views
         self.kernel = "numba"
+        self._kern = kern
         self._build_dense_qp()
+        self.sqp_data.bind_qp(self.qp)
+        self._dw = np.zeros(self.nw)
+        qp, nz, nb = self.qp, self.nz, 2 * self.n
+        kkt = (
+            qp.arg("h").reshape(nz, nz), qp.arg("g"), qp.arg("a").reshape(nz, nb),
+            qp.out("x"), qp.out("lam_a"), qp.out("lam_x"),
+            qp.arg("lba"), qp.arg("uba"), qp.arg("lbx"), qp.arg("ubx"), _KKT_TOL,
+        )  # fmt: skip
+        self._certify = lambda: kern.qp_optimal(*kkt)
 
     def _build_dense_qp(self) -> None:
         """The condensed QP's solver (dense: NU·c + N unknowns, the 2·N band rows)."""
@@ -278,6 +290,11 @@ class NMPC(PredictiveController):
                 _dense_qp_opts(solver),
             )
         )
+
+    def _certify(self) -> bool:
+        """Whether the last QP solve is certified optimal without the solver's statistics
+        (the compiled path checks its KKT conditions; the pure path asks the solver)."""
+        return False
 
     def _reset_solver(self) -> None:
         self.w = None
@@ -317,7 +334,12 @@ class NMPC(PredictiveController):
         self.sqp_data.arg("theta")[:] = th
         md.arg("p")[:] = p
         md.arg("theta")[:] = th
-        qp_step = self._qp_step_sparse if self.cfg.nmpc_qp == "sparse" else self._qp_step_condensed
+        if self.kernel == "numba":
+            qp_step, violation = self._qp_step_compiled, self._kern.violation
+        elif self.cfg.nmpc_qp == "sparse":
+            qp_step, violation = self._qp_step_sparse, _violation
+        else:
+            qp_step, violation = self._qp_step_condensed, _violation
         lbg, ubg = self.lbg, self.ubg
         mu = 0.0
         status, iters = "max_iter", 0
@@ -327,7 +349,7 @@ class NMPC(PredictiveController):
             if isinstance(step, str):
                 return SolveResult(False, np.zeros(NU), f"qp:{step}", iters)
             dw, grad, gv, f0, lam_max = step
-            viol0 = _violation(gv, lbg, ubg)
+            viol0 = violation(gv, lbg, ubg)
             mu = max(mu, 1.1 * lam_max)
             dec = float(grad @ dw) - mu * viol0  # directional derivative of the merit
             if -dec <= _TOL_DEC * (1.0 + abs(f0)) and viol0 <= _TOL_VIOL:
@@ -339,7 +361,7 @@ class NMPC(PredictiveController):
                 wt = w + alpha * dw
                 md.arg("w")[:] = wt
                 ft, gt = md()
-                phit = float(ft[0]) + mu * _violation(gt, lbg, ubg)
+                phit = float(ft[0]) + mu * violation(gt, lbg, ubg)
                 if phit <= phi0 + 1e-4 * alpha * dec or alpha < _ALPHA_MIN:
                     break
                 alpha *= 0.5
@@ -351,7 +373,7 @@ class NMPC(PredictiveController):
         returns its stats."""
         qp = self.qp
         qp()
-        st = qp.stats()
+        st = _CERTIFIED if self._certify() else qp.stats()
         if not st.get("success", False):
             qp.arg("lam_a0")[:] = 0.0
             qp.arg("lam_x0")[:] = 0.0
@@ -401,6 +423,26 @@ class NMPC(PredictiveController):
         lam_dyn = v["m_z"].dot(dz) + v["m_b"].dot(lam_band) + m0
         lam_max = max(float(np.max(np.abs(lam_dyn))), float(np.max(np.abs(lam_band))))
         return dw, grad, gv, float(fv[0]), lam_max
+
+    def _qp_step_compiled(self, w: np.ndarray):
+        """`_qp_step_condensed` through the compiled kernels: the QP's data written into the
+        QP's inputs, the step and the multipliers recovered in one kernel call."""
+        sd, qp, nd, iu, kern = self.sqp_data, self.qp, self.n_dyn, self.iu, self._kern
+        sd.arg("w")[:] = w
+        outs = sd()
+        v = self._views
+        kern.qp_bounds(
+            outs[3], self.lbg[nd:], self.ubg[nd:], w[iu:], self.lbw[iu:], self.ubw[iu:],
+            qp.arg("lba"), qp.arg("uba"), qp.arg("lbx"), qp.arg("ubx"),
+        )  # fmt: skip
+        st = self._solve_qp()
+        if not st.get("success", False):
+            return str(st.get("return_status", ""))
+        dw = self._dw
+        lam_max = kern.recover(
+            v["tx"], outs[5], v["m_z"], v["m_b"], outs[11], qp.out("x"), qp.out("lam_a"), dw
+        )
+        return dw.copy(), outs[6], outs[7], float(outs[8][0]), lam_max
 
     def _solve(self, data: StepData) -> SolveResult:
         p = data.vector()

@@ -123,6 +123,13 @@ class CompiledSQPData:
         }
         self._f = np.zeros(1)
 
+    def bind_qp(self, qp: NzBuffer) -> None:
+        """Write the QP's matrices and gradient (h, g, a) straight into the QP's inputs."""
+        nz, nb = self._hc.shape[0], self._ac_t.shape[1]
+        self._hc = qp.arg("h").reshape(nz, nz)
+        self._gc = qp.arg("g")
+        self._ac_t = qp.arg("a").reshape(nz, nb)
+
     def __call__(self) -> list[np.ndarray]:
         lay, kern, v = self.layout, self.kern, self.views
         w, p, th = self.arg("w"), self.arg("p"), self.arg("theta")
@@ -157,7 +164,7 @@ class CompiledMerit:
     `nmpc_merit`); `residual` the CasADi Function (w, p, theta) → r."""
 
     def __init__(self, kern: ModuleType, residual: ca.Function, layout: dict):
-        n, c = layout["n"], layout["c"]
+        n = layout["n"]
         self.fn = residual
         self.kern = kern
         self.layout = layout
@@ -167,18 +174,16 @@ class CompiledMerit:
         self._rop = np.zeros(1)
         self._g = np.zeros(N_STATES * n + 2 * n)
         self._f = np.zeros(1)
-        self._isl = N_STATES * n + NU * c
 
     def __call__(self) -> list[np.ndarray]:
         lay = self.layout
         w, p, th = self.arg("w"), self.arg("p"), self.arg("theta")
         self._rop[0] = p[lay["rop_index"]]
-        self.kern.constraints(w, p[0:N_STATES], self._rop, self._hs, lay["n"], lay["c"],
-                              lay["substeps"], th, self._g)  # fmt: skip
         (r,) = self._res()
-        s = w[self._isl :]
-        lin = lay["w_band"] * float(np.sum(s)) + 0.5 * lay["slack_reg"] * float(s @ s)
-        self._f[0] = 0.5 * float(r @ r) + lin
+        self._f[0] = self.kern.merit(
+            w, p[0:N_STATES], self._rop, self._hs, lay["n"], lay["c"], lay["substeps"], th,
+            r, lay["w_band"], lay["slack_reg"], self._g,
+        )  # fmt: skip
         return [self._f, self._g]
 
 

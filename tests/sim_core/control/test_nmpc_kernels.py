@@ -171,3 +171,31 @@ def test_a_regenerated_rhs_leaves_no_stale_compiled_kernels(monkeypatch):
     real = inspect.getsource
     monkeypatch.setattr(inspect, "getsource", lambda obj: real(obj) + "\n# regenerated\n")
     assert nmpc_kernels.jit_kernels() is None
+
+
+def test_qp_certificate_accepts_the_solvers_optimum_and_nothing_else(jit):
+    """The compiled path certifies a QP solve by its KKT conditions instead of asking the solver
+    for its statistics: the solver's optimum passes; a moved x, a multiplier of the wrong sign
+    or one on an inactive bound does not."""
+    c = _nmpc(_params())
+    data = _step_data(c)
+    w = np.clip(c._initial_guess(data), c.lbw, c.ubw)
+    c.sqp_data.arg("p")[:] = data.vector()
+    c.sqp_data.arg("theta")[:] = param_vector(c.params)
+    assert not isinstance(c._qp_step_compiled(w), str)
+    assert c._certify()
+    qp = c.qp
+    lam_a, lam_x = qp.out("lam_a"), qp.out("lam_x")
+    assert np.any(lam_a != 0.0) or np.any(lam_x != 0.0)  # some bound or band row active
+    x = qp.out("x")
+    for arr, i, value in [
+        (x, 0, x[0] + 1e-3 * (1.0 + abs(x[0]))),  # not stationary any more
+        (lam_a if np.any(lam_a) else lam_x, None, None),  # an active multiplier's sign flipped
+        (lam_x, int(np.argmin(np.abs(lam_x))), 1.0),  # a multiplier on an inactive bound
+    ]:
+        j = i if i is not None else int(np.argmax(np.abs(arr)))
+        old = arr[j]
+        arr[j] = -old if value is None else value
+        assert not c._certify()
+        arr[j] = old
+    assert c._certify()
