@@ -20,7 +20,12 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
     data, the condensing and the shooting multipliers come from one CasADi Function. It is the
     same QP as the sparse one (the steps agree to ~1e-10); the QP solve is about 10× cheaper
     (measured 27–67 µs against 0.26–0.5 ms), a whole SQP iteration ~1.2–1.5× (the evaluation
-    of the Jacobians, ~0.2–0.4 ms in CasADi's virtual machine, dominates);
+    of the Jacobians, ~0.2–0.4 ms in CasADi's virtual machine, dominates). The QP's data come
+    from one of two paths (`mpc.nmpc_kernel`; the summary's `controller_kernel` says which
+    ran): the compiled one (`nmpc_kernels`: the shooting with its sensitivities and the
+    condensing compiled by numba from the one model, each QP solve certified by its KKT
+    conditions; the default when numba is installed) or the pure one (that one CasADi
+    Function); both compute the same numbers to rounding (tested);
   - "sparse": the multiple-shooting QP as it is, solved by qrqp (the QP data as nonzeros), its
     active set warm-started from the last QP.
   On S3 noisy + NMPC path the SQP (condensed) scored a median of 0.0302 m over seeds 1–10
