@@ -417,9 +417,7 @@ class PredictiveController:
         if ctx.track is not None and ctx.path is not None:
             tr = ctx.track
             t_ref = inertial_to_control(tr.tangent_i)
-            refs = np.array(
-                [inertial_to_control(ctx.path.point_at(tr.s_closest + s)) for s in dist]
-            )
+            refs = inertial_to_control(ctx.path.points_at(tr.s_closest + dist))
             # beyond the end the path continues along its last tangent
             over = tr.s_closest + dist - ctx.path.length_m
             end_t = inertial_to_control(ctx.path.tangent_at(ctx.path.length_m))

@@ -96,6 +96,16 @@ class ReferencePath:
         w = (sc - s0) / (s1 - s0)
         return self.points_i[i] + w * (self.points_i[i + 1] - self.points_i[i])
 
+    def points_at(self, s: np.ndarray) -> np.ndarray:
+        """`point_at` for each arc length of s (k,): points (k, 3) in {I}, the same numbers."""
+        sc = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length_m)
+        i = np.searchsorted(self.s_m, sc, side="right") - 1
+        i = np.minimum(np.maximum(i, 0), len(self.s_m) - 2)
+        s0, s1 = self.s_m[i], self.s_m[i + 1]
+        w = (sc - s0) / (s1 - s0)
+        p0 = self.points_i[i]
+        return p0 + w[:, None] * (self.points_i[i + 1] - p0)
+
     def _segment(self, s: float) -> int:
         i = int(np.searchsorted(self.s_m, float(s), side="right")) - 1
         return min(max(i, 0), len(self.s_m) - 2)

@@ -78,3 +78,11 @@ def test_project_window_stays_on_branch():
     assert path.project(far, s_hint=0.2, window_m=0.1) == pytest.approx(0.3, abs=1e-12)
     # and backward only by the small margin
     assert path.project(path.point_at(0.1), s_hint=0.5, window_m=0.1) >= 0.5 - 1e-3 - 1e-12
+
+
+def test_points_at_is_point_at_for_each_arc_length():
+    """The vectorised lookup gives point_at's numbers exactly (clamped ends and vertices too)."""
+    p = _circle(n=97)
+    rng = np.random.default_rng(1)
+    s = np.concatenate([rng.uniform(-0.2, p.length_m + 0.2, 500), p.s_m, [0.0, p.length_m]])
+    assert np.array_equal(p.points_at(s), np.array([p.point_at(x) for x in s]))
