@@ -42,7 +42,7 @@ that Ts to the directional PID with its own references; each such step counts on
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
 import time
 from dataclasses import dataclass
@@ -350,12 +350,10 @@ class PredictiveController:
         assert plan is not None
         phi = float(ctx.est.x[3])
         phi_cmd = unwrap_near(self.phi_cmd, phi)
-        ctx2 = dataclasses.replace(
-            ctx,
-            entered=False,
-            phi_ref=phi_cmd,
-            dls_required_rad_m=float(plan.u0[2]) * self.params.dls_rad_m,
-        )
+        ctx2 = copy.copy(ctx)  # (as dataclasses.replace, without re-running __init__ a tick)
+        ctx2.entered = False
+        ctx2.phi_ref = phi_cmd
+        ctx2.dls_required_rad_m = float(plan.u0[2]) * self.params.dls_rad_m
         out = self.inner.step(ctx2)
         if self.cfg.wob_control == "mpc":
             out.command = Command(out.command.td_rpm, float(plan.u0[1]), out.command.motor_on)
