@@ -41,6 +41,8 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 from bench_live_feed import Client, cpu_seconds, free_port, run_client  # noqa: E402
 
+START_TIMEOUT_S = 600.0  # a niced start-up on a loaded machine imports slowly, s
+
 
 def _proc_status(pid: int, key: str) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -75,10 +77,15 @@ def start_service(speed: float, log_path: Path) -> tuple[subprocess.Popen, str]:
                 return proc, url
         except httpx.HTTPError:
             pass
-        if proc.poll() is not None or time.monotonic() - t0 > 90:
+        if proc.poll() is not None or time.monotonic() - t0 > START_TIMEOUT_S:
             err = log_path.read_text(errors="replace")[-4000:]
+            how = (
+                f"it exited with {proc.returncode}"
+                if proc.poll() is not None
+                else f"no answer in {START_TIMEOUT_S:.0f} s"
+            )
             proc.kill()
-            raise RuntimeError(f"the service did not start:\n{err}")
+            raise RuntimeError(f"the service did not start ({how}):\n{err}")
         time.sleep(0.2)
 
 
