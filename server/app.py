@@ -67,6 +67,7 @@ from sim_core.config import (
 from sim_core.control import available_controllers
 from sim_core.deliverables import survey_csv_text
 from sim_core.planning import PATH_BUILDERS
+from sim_core.record import RunResult
 
 log = logging.getLogger("drilltwin.server")
 FEED_KEEPALIVE_S = 10.0
@@ -461,17 +462,14 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
     """Download endpoints for the deliverables: the definitive survey and the end-of-well report."""
     report_lock = threading.Lock()  # matplotlib figures: one report at a time
 
-    async def snapshot():
-        """The run so far as a RunResult, taken on the session thread (consistent); an
-        ActionResult with 409 while the run has no frames yet (idle: nothing to deliver)."""
-        if not session.frames_since(-1.0, 1)[1]:
-            return ActionResult(
-                False, 409, "deliverables: the run has no frames yet (start it first)"
-            )
+    async def snapshot() -> ActionResult:
+        """The run so far, taken on the session thread (consistent): `data` is (run_id,
+        RunResult); 409 while the run has no frames yet (idle, or a new run just swapped in)."""
         return await session.acall("result", timeout=30.0)
 
-    def filename(ext: str) -> str:
-        return f"{session.sc.name}-run{session.run_id}-{ext}"
+    def filename(result: RunResult, run_id: int, ext: str) -> str:
+        """The snapshot's own name and run (not the session's now: a new run may have begun)."""
+        return f"{result.info.scenario.name}-run{run_id}-{ext}"
 
     @app.get(
         "/api/deliverables/survey.csv",
@@ -484,13 +482,13 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        text = await asyncio.to_thread(survey_csv_text, res.data)
+        run_id, result = res.data
+        text = await asyncio.to_thread(survey_csv_text, result)
+        name = filename(result, run_id, "survey.csv")
         return Response(
             text,
             media_type="text/csv",
-            headers={
-                "Content-Disposition": content_disposition("attachment", filename("survey.csv"))
-            },
+            headers={"Content-Disposition": content_disposition("attachment", name)},
         )
 
     @app.get(
@@ -504,18 +502,18 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        if not res.data.frames:
-            return _reply(session, ActionResult(False, 409, "report: the run has no frames yet"))
+        run_id, result = res.data
 
         def render() -> str:
             with report_lock:
-                return end_of_well_html(res.data)
+                return end_of_well_html(result)
 
         html = await asyncio.to_thread(render)
+        name = filename(result, run_id, "report.html")
         return Response(
             html,
             media_type="text/html",
-            headers={"Content-Disposition": content_disposition("inline", filename("report.html"))},
+            headers={"Content-Disposition": content_disposition("inline", name)},
         )
 
 

@@ -704,11 +704,14 @@ class Session:
         return ActionResult(True, 200, "summary", data)
 
     def _do_result(self) -> ActionResult:
-        """The run so far as a RunResult whose record no later tick changes (for downloads)."""
+        """The run so far as a RunResult whose record no later tick changes (for downloads),
+        with its run id: `data` is (run_id, RunResult). 409 while the run has no frames — told
+        here, on the session thread, so a new run swapped in just before is seen as such."""
+        if not self.record.frames:
+            return conflict("deliverables: the run has no frames yet (start it first)")
         rec = RunRecorder(self.record.info).extend(list(self.record.frames))
-        return ActionResult(
-            True, 200, "result", RunResult(rec.summary(self._run_wall), rec.info, rec)
-        )
+        result = RunResult(rec.summary(self._run_wall), rec.info, rec)
+        return ActionResult(True, 200, "result", (self.run_id, result))
 
     @property
     def run_wall_s(self) -> float:

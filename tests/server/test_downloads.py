@@ -80,3 +80,38 @@ def test_download_with_hostile_names(fresh, name):
     p = params(r.headers["content-disposition"])
     assert set(p) == {"filename", "filename*"}
     assert unquote(p["filename*"].removeprefix("UTF-8''")).startswith(name.replace("\r\n", ""))
+
+
+def test_a_download_queued_behind_a_new_run_sees_the_new_run():
+    """The check for frames is made on the session thread with the snapshot: a download queued
+    in the same drain as the swap of a new run (the loop's next run, say) is a 409 for the new
+    run, not a 200 with nothing in it; a snapshot carries its own run id."""
+    import concurrent.futures
+
+    from server.session import Session
+    from sim_core.twin import Twin
+    from tests.server.conftest import s3_noisy
+
+    s = Session(s3_noisy(), speed=50.0)  # not started: the drain is driven by hand
+    s._debt = 2.0
+    s._advance(deadline=float("inf"))
+    got = s._do_result()
+    assert got.ok and got.data[0] == 0 and got.data[1].frames
+
+    swap, result = concurrent.futures.Future(), concurrent.futures.Future()
+    twin = Twin(s.sc, seed=5)
+    s._actions.put(("swap", {"scenario": s.sc, "twin": twin, "what": "loop"}, swap))
+    s._actions.put(("result", {}, result))
+    s._drain()
+    assert swap.result(0).ok and s.run_id == 1
+    res = result.result(0)
+    assert res.code == 409 and "no frames yet" in res.message
+
+
+def test_the_file_is_named_for_the_run_downloaded(fresh):
+    """The name comes from the snapshot: its scenario and its run id."""
+    _, c = fresh(speed=200.0)
+    wait_for(lambda: c.get("/api/state").json()["t_s"] > 1.0, what="frames")
+    r = c.get("/api/deliverables/survey.csv")
+    assert r.status_code == 200
+    assert 'filename="s3-competition-noisy-run0-survey.csv"' in r.headers["content-disposition"]

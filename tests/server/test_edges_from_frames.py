@@ -82,7 +82,7 @@ def test_the_scene_from_frames_equals_the_live_one(pair):
 
 def test_the_deliverables_from_frames_equal_the_live_ones(pair):
     live, replay = pair
-    ra, rb = live._do_result().data, replay._do_result().data
+    (_, ra), (_, rb) = live._do_result().data, replay._do_result().data
     assert survey_csv_text(ra) == survey_csv_text(rb)
     assert end_of_well_html(ra) == end_of_well_html(rb)
 
