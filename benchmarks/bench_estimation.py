@@ -10,7 +10,8 @@ accelerometer x/y/z and roll bias states, hole direction from the attitude), pri
 - the calibration of the hit probabilities recorded as the bit passed each target's depth
   (scoring and user radius): reliability table, mean predicted against observed, Brier score
   against the base rate; the same for the forecasts made 10 cm (TVD) before each target;
-- the median roll bias, end bit error and guidance differences (estimate against truth);
+- the median roll bias, end bit error and guidance differences (estimate against truth), and
+  those differences over the guidance's own ± (1σ);
 - the filter's cost per tick (both back ends).
 Figures depend on the machine for the timing only.
 """
@@ -108,6 +109,13 @@ def report(name: str, ev: dict) -> None:
         f"  guidance, estimate vs truth (next target > 10 cm): median |ΔDLS| "
         f"{statistics.median(dls):.2f} °/m, |Δ tool face| {statistics.median(tf):.2f}°"
     )
+    z_dls = [v for x in g for v in x["dls_z"]]
+    z_tf = [v for x in g for v in x["tool_face_z"]]
+    if z_dls and z_tf:
+        print(
+            f"  the guidance's ±: median |Δ|/σ DLS {statistics.median(z_dls):.3f}, tool face "
+            f"{statistics.median(z_tf):.3f} (honest: 0.674, the median of |N(0, 1)|)"
+        )
     r_s, r_u = ev["radii"]
     for label, rows in (("at the target's depth", ev["at_depth"]), ("10 cm before", ev["ahead"])):
         calibration(

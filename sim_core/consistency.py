@@ -97,10 +97,12 @@ def run_grades(frames: list, min_distance_m: float = 0.10) -> dict:
     - `dls_diff_deg_m`, `tool_face_diff_deg`: |guidance from the estimate − from the truth| for
       the next target, every guidance refresh in DIRECTIONAL_DRILLING while that target is more
       than `min_distance_m` away (truth's distance);
+    - `dls_z`, `tool_face_z`: the same differences over the guidance's own 1σ (where it has
+      one): for an honest ± their median is that of |N(0, 1)|, 0.674;
     - `hits`: the at-depth hit probabilities (`TargetPassed.hit`) of each target.
     """
     last = frames[-1]
-    roll, d_dls, d_tf = [], [], []
+    roll, d_dls, d_tf, z_dls, z_tf = [], [], [], [], []
     hits = []
     prev_guidance = None
     for f in frames:
@@ -118,9 +120,15 @@ def run_grades(frames: list, min_distance_m: float = 0.10) -> dict:
         if gt.distance_3d_m <= min_distance_m:
             continue
         d_dls.append(abs(ge.dls_required_deg_m - gt.dls_required_deg_m))
+        if ge.dls_required_std_rad_m > 0.0:  # False for nan
+            z_dls.append(
+                abs(ge.dls_required_rad_m - gt.dls_required_rad_m) / ge.dls_required_std_rad_m
+            )
         dtf = math.remainder(ge.tool_face_rad - gt.tool_face_rad, 2.0 * math.pi)
         if math.isfinite(dtf):
             d_tf.append(abs(math.degrees(dtf)))
+            if ge.tool_face_std_rad > 0.0:
+                z_tf.append(abs(dtf) / ge.tool_face_std_rad)
     e = last.est_pos_i - last.truth.pos_i
     th, ps = float(last.est_euler[1]), float(last.est_euler[2])
     ia_e = inc_az(th, ps)
@@ -138,5 +146,7 @@ def run_grades(frames: list, min_distance_m: float = 0.10) -> dict:
         "end_error_m": float(np.linalg.norm(e)),
         "dls_diff_deg_m": d_dls,
         "tool_face_diff_deg": d_tf,
+        "dls_z": z_dls,
+        "tool_face_z": z_tf,
         "hits": hits,
     }
