@@ -138,6 +138,7 @@ function render(st) {
   renderTargets(st.guidance || [], (f && f.hits) || []);
   renderHitRadii(s);
   renderPassedHits((f && f.hits) || []);
+  renderToolFacePlusMinus(st.tool_face, st.guidance || []);
   renderAlarms(st.alarms || []);
   renderTransitions(st.recent_transitions || []);
   renderControls(s);
@@ -206,6 +207,12 @@ function renderPassedHits(hits) {
     ? "at target depth: " + done.map((h) => `T${h.index + 1} ${pct(h.probability)} / ${pct(h.probability_user)}`).join(" · ")
     : "";
   setText("hits-passed", text);
+}
+// ±1σ of the tool face to set, next to it under the dial (the target the dial points for)
+function renderToolFacePlusMinus(tf, gs) {
+  const g = tf && tf.required_rad !== null ? gs.find((x) => x.index === tf.target_index) : null;
+  const std = g ? g.tool_face_std_rad : null;
+  setText("tf-req-pm", std === null || std === undefined || !Number.isFinite(std) ? "" : ` ±${fmt(std * DEG, 0)}°`);
 }
 async function renderHitRadii(status) {
   if (hitRadii && hitRadii.runId === status.run_id) return;

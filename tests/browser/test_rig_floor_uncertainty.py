@@ -68,6 +68,11 @@ def test_hit_probabilities_and_guidance_plus_minus_on_the_page(browser_ctx, live
         assert s_dls > 0 and s_tf > 0
         assert f"{g['dls_required_deg_m']:.1f}±{s_dls:.1f}" in texts[1], texts[1]
         assert f"±{s_tf:.0f}" in texts[6], texts[6]
+    # and under the dial, next to the tool face to set for the next target
+    tf = st["tool_face"]
+    g = next(x for x in st["guidance"] if x["index"] == tf["target_index"])
+    dial = page.inner_text("#tf-req-pm")
+    assert dial == f" ±{math.degrees(g['tool_face_std_rad']):.0f}°", dial
     t1 = hits[0]
     assert t1["at_depth"]
     passed = page.inner_text("#hits-passed")
