@@ -10,8 +10,8 @@ One module runs the 20 seeds once (PID + spline, ~1–3 s a run on a free core) 
   seeds; estimated against true bit at the end, median ≤ 5 mm;
 - rig-floor guidance from the estimate against the truth's over the directional section (next
   target more than 10 cm away): |ΔDLS required| median ≤ 3 °/m, |Δ tool face| median ≤ 5°;
-- the guidance's ± is honest: |ΔDLS required| over its 1σ has the median of |N(0, 1)| (0.674)
-  within [0.55, 0.80]; the tool face's ± is never too small (median ≤ 0.80).
+- the guidance's ± is honest: |ΔDLS required| and |Δ tool face| over their 1σ have medians
+  within [0.55, 0.80] (|N(0, 1)|: 0.674).
 """
 
 from __future__ import annotations
@@ -123,8 +123,8 @@ def test_the_plus_minus_on_dls_required_is_honest(runs):
     assert 0.55 <= med <= 0.80
 
 
-def test_the_plus_minus_on_the_tool_face_is_not_too_small(runs):
+def test_the_plus_minus_on_the_tool_face_is_honest(runs):
     z = [v for g, _ in runs for v in g["tool_face_z"]]
     med = statistics.median(z)
     print(f"median |Δ tool face| / σ {med:.3f} over {len(z)} refreshes (|N(0, 1)|: 0.674)")
-    assert med <= 0.80
+    assert 0.55 <= med <= 0.80
