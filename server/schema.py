@@ -26,11 +26,11 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from server.limits import MAX_YAML_CHARS
 from server.riglink.jsonlines import measurement_schema
 from server.riglink.status import LinkStatus
 from sim_core.config import (
     MAX_NAME_CHARS,
-    MAX_SCENARIO_FILE_BYTES,
     MAX_SEED,
     MAX_TARGETS,
     ControllerConfig,
@@ -255,6 +255,12 @@ class RunStatus(BaseModel):
     demo: bool = Field(description="demo switch: bent angle may change at any time")
     loop: bool = Field(description="start the next run (next seed) when one finishes")
     error: str | None = None
+    building: str | None = Field(
+        None, description="what a new run is being built for (off the session thread), or null"
+    )
+    build_error: str | None = Field(
+        None, description="why the last requested new run could not be built, or null"
+    )
     source: str = Field(
         "simulation",
         description="where the measurements come from: "
@@ -371,8 +377,8 @@ class ScenarioBody(_Body):
     scenario: dict = Field(None, description="scenario fields as in a scenario file")  # type: ignore[assignment]
     yaml: str = Field(
         None,  # type: ignore[assignment]
-        max_length=MAX_SCENARIO_FILE_BYTES,
-        description="a scenario file's text",
+        max_length=MAX_YAML_CHARS,
+        description=f"a scenario file's text (at most {MAX_YAML_CHARS:,} characters)",
     )
 
 
