@@ -54,7 +54,7 @@ from pathlib import Path
 from typing import Any
 
 from server import alarms as alarm_rules
-from server.builds import BuildRequest, Builds
+from server.builds import BuildCancelled, BuildRequest, Builds
 from server.schema import SCHEMA_VERSION, frame_to_wire, guidance_to_wire, jsonable
 from sim_core.config import Scenario, scenario_from_dict
 from sim_core.planning import dls_for_bent_angle
@@ -107,6 +107,16 @@ def _deep_merge(base: dict, update: dict) -> dict:
         else:
             out[k] = v
     return out
+
+
+def _checkpoint(cancelled: Callable[[], bool]) -> Callable[[], None]:
+    """A Twin build checkpoint that abandons the build once `cancelled()` is true."""
+
+    def check() -> None:
+        if cancelled():
+            raise BuildCancelled
+
+    return check
 
 
 def _resolve(fut: concurrent.futures.Future, res: ActionResult) -> None:
@@ -209,7 +219,7 @@ class Session:
         self.scene = None  # set by attach_scene; called from the session thread only
         self.scene_errors = 0
         self._builder: Builder = builder or (
-            lambda sc, seed, cancelled: self._make_runner(sc, seed)
+            lambda sc, seed, cancelled: self._make_runner(sc, seed, _checkpoint(cancelled))
         )
         self._builds = Builds(
             self._deliver_build,
@@ -254,15 +264,18 @@ class Session:
         self._next_run_asked = False  # the loop asked for its next run (once per run)
         self._last_frame_wall = time.time()
 
-    def _make_runner(self, sc: Scenario, seed: int | None = None) -> Twin:
-        """A Twin of `sc`: on the simulated rig, or in mirror mode on the connected rig."""
+    def _make_runner(
+        self, sc: Scenario, seed: int | None = None, checkpoint: Callable[[], None] | None = None
+    ) -> Twin:
+        """A Twin of `sc`: on the simulated rig, or in mirror mode on the connected rig;
+        `checkpoint` (see Twin) abandons a build that was superseded."""
         if self.link is None:
-            return Twin(sc, seed=seed)
+            return Twin(sc, seed=seed, checkpoint=checkpoint)
         from server.riglink.mirror import MirrorSource
 
         source = MirrorSource(self.link, sc.dt_s)
         try:
-            twin = Twin(mirror_scenario(sc), source=source, seed=seed)
+            twin = Twin(mirror_scenario(sc), source=source, seed=seed, checkpoint=checkpoint)
         except BaseException:
             source.close()
             raise

@@ -47,13 +47,26 @@ from sim_core.telemetry import Frame, TargetPassed, TruthRecord, sym3_parts
 class Twin:
     """One drilling operation: the simulated rig (or another source) and the twin that runs it."""
 
-    def __init__(self, scenario: Scenario, source: Source | None = None, seed: int | None = None):
+    def __init__(
+        self,
+        scenario: Scenario,
+        source: Source | None = None,
+        seed: int | None = None,
+        *,
+        checkpoint: Callable[[], None] | None = None,
+    ):
+        """`checkpoint()` is called between the build's slow stages (the reference path, the
+        simulated rig, the controllers): a caller that no longer wants this twin raises from it
+        to abandon the build there."""
+        check = checkpoint or (lambda: None)
         self.sc = scenario
         self.seed = scenario.seed if seed is None else seed
         path, params = build_reference(scenario, ModelParams.from_scenario(scenario))
+        check()
         self.store = ParamStore(params)
         self.targets_i = np.asarray(scenario.targets, dtype=float)
         self.source: Source = source or SimulatedRig(scenario, self.store)
+        check()
         plant = getattr(self.source, "plant", None)
         self.info = RunInfo(
             scenario=scenario,
@@ -82,7 +95,9 @@ class Twin:
         self.navigation = Navigation(self.store, scenario.estimator.hole_direction)
         self.steering = Steering(scenario, path, self.targets_i)
         self.simple = SimpleOperations(scenario, self.store)
+        check()
         self.directional = make_directional(scenario, self.store, self.simple)
+        check()
         self.info = dataclasses.replace(
             self.info, controller_kernel=getattr(self.directional, "kernel", None)
         )

@@ -221,3 +221,41 @@ def test_a_real_build_of_many_targets_does_not_stall_the_feed():
         assert max(gaps, default=0.0) < 1.5, f"the feed paused {max(gaps):.2f} s during a build"
     finally:
         assert s.stop()
+
+
+def test_a_superseded_twin_build_stops_at_its_next_checkpoint(monkeypatch):
+    """The default builder passes the cancel through Twin's checkpoints: a build superseded
+    while its reference path is planned goes no further (no controllers built for it)."""
+    import sim_core.twin as twin_mod
+
+    real_ref, real_dir = twin_mod.build_reference, twin_mod.make_directional
+    planned, go = threading.Event(), threading.Event()
+    directional_for: list[int] = []
+
+    def ref(sc, params):
+        out = real_ref(sc, params)
+        if len(sc.targets) == 4:  # the build to be superseded: hold it after its path
+            planned.set()
+            go.wait(10)
+        return out
+
+    def directional(sc, store, simple):
+        directional_for.append(len(sc.targets))
+        return real_dir(sc, store, simple)
+
+    monkeypatch.setattr(twin_mod, "build_reference", ref)
+    monkeypatch.setattr(twin_mod, "make_directional", directional)
+    s = Session(s3_noisy(), speed=50.0)
+    s.start()
+    try:
+        four = [[0.0, 0.0, 0.2], [0.03, 0.0, 0.4], [0.07, 0.0, 0.5], [0.2, 0.05, 0.8]]
+        first = s.rebuild({"targets": four}, what="targets")
+        assert planned.wait(30), "the first build did not start"
+        second = s.rebuild(scenario=s.sc, what="reset")
+        go.set()
+        assert first.result(30).code == 409
+        assert second.result(30).ok and len(s.record.info.targets_i) == 3
+        assert 4 not in directional_for  # abandoned at the checkpoint after its path
+    finally:
+        go.set()
+        assert s.stop()

@@ -174,3 +174,26 @@ def test_headless_nmpc_run_with_fallbacks_has_the_same_summary():
     full, fast = _headless_pair(sc, seed=1)
     assert full.summary["fallbacks"] >= 9
     _same_summary(full.summary, fast.summary)
+
+
+def test_a_checkpoint_can_abandon_the_build_and_changes_nothing_otherwise(scenario):
+    sc = scenario("s3-competition-noisy")
+    calls: list[int] = []
+
+    class Stop(Exception):
+        pass
+
+    def stop_first() -> None:
+        calls.append(1)
+        raise Stop
+
+    with pytest.raises(Stop):
+        Twin(sc, checkpoint=stop_first)
+    assert calls == [1]  # abandoned at the first checkpoint, after the reference path
+    checked = Twin(sc, checkpoint=lambda: calls.append(2))
+    assert calls.count(2) >= 3
+    plain = Twin(sc)
+    for _ in range(20):
+        a, b = checked.step(), plain.step()
+    np.testing.assert_array_equal(a.est_pos_i, b.est_pos_i)
+    assert a.t_s == b.t_s and a.mode == b.mode
