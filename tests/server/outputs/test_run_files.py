@@ -38,3 +38,23 @@ def test_summary_and_timeseries_hold_the_run(tmp_path):
     assert float(rows[-1]["t_s"]) == pytest.approx(r.rows[-1]["t_s"])
     sc = json.loads((tmp_path / "scenario.json").read_text())
     assert sc["name"] == r.scenario.name
+
+
+@pytest.mark.parametrize(("jit", "kernel"), [("1", "numba"), ("0", "casadi")])
+def test_summary_json_says_which_nmpc_path_ran(tmp_path, monkeypatch, jit, kernel):
+    from sim_core.config import scenario_from_dict
+    from sim_core.kernels import JIT_ENV
+    from sim_core.twin import Twin
+
+    if jit == "1":
+        pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
+    monkeypatch.setenv(JIT_ENV, jit)
+    sc = scenario_from_dict(
+        {
+            "targets": [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5], [0.20, 0.05, 0.8]],
+            "controller": {"kind": "nmpc"},
+            "max_sim_time_s": 2.0,
+        }
+    )
+    write_outputs(Twin(sc).run(), tmp_path, plots=False)
+    assert json.loads((tmp_path / "summary.json").read_text())["controller_kernel"] == kernel
