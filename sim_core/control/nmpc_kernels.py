@@ -79,7 +79,9 @@ def jit_kernels() -> ModuleType | None:
         return None
     try:
         return importlib.import_module("sim_core.control._nmpc_jit")
-    except ImportError:
+    except ImportError:  # numba missing, or a regenerated right-hand side (see _nmpc_jit)
+        return None
+    except RuntimeError:  # numba finds no writable place for its cache
         return None
 
 
