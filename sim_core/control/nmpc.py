@@ -31,8 +31,9 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
   On S3 noisy + NMPC path the SQP (condensed) scored a median of 0.0302 m over seeds 1–10
   (0.0388 m over seeds 1–5; the sparse QP 0.0359 m there, ipopt 0.0307 m at about five times
   the solve time); the real-time iteration (max_iter 1) steered worse (0.044 m median, seeds
-  1–5), max_iter 2 scored 0.0312 m over seeds 1–10; see benchmarks/bench_mpc_speed.py for the
-  measured times;
+  1–5), max_iter 2 scored 0.0312 m over seeds 1–10 (measured with an earlier EKF; with
+  today's, both kernel paths score a median of 0.0257 m over seeds 1–10, each seed within
+  1e-4 m of the other path); see benchmarks/bench_mpc_speed.py for the measured times;
 - "ipopt": the same NLP with ipopt (exact Hessian, MUMPS, ≤ 30 iterations), warm-started —
   the reference.
 """
