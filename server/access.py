@@ -124,14 +124,11 @@ def presented_token(headers: dict[str, str]) -> str | None:
     return headers.get(TOKEN_HEADER) or None
 
 
-def refusal(policy: AccessPolicy, method: str, path: str, headers: dict[str, str], scheme: str):
-    """Why an action request is refused, as (HTTP status, message), or None when allowed.
-
-    `headers` are lower-case names → values. Every request that can change something (any
-    method but GET, HEAD and OPTIONS) under /api/ is guarded: the rig-floor actions and any
-    other control endpoint (such as starting a plan), present or to come."""
-    if method in READ_METHODS or not path.startswith(API_PREFIX):
-        return None
+def foreign_origin(policy: AccessPolicy, headers: dict[str, str], scheme: str) -> str | None:
+    """The other web origin a browser request comes from ("another site" when the browser
+    does not name it), or None when it comes from the origin it is sent to, from one given with
+    --allow-origin, or from no browser page. `headers` are lower-case names → values; a request
+    without `Origin` is not foreign unless the browser says it is cross-site."""
     origin = headers.get("origin")
     if origin is not None and origin != "null":
         ok = same_origin(origin, headers.get("host"), scheme)
@@ -140,9 +137,23 @@ def refusal(policy: AccessPolicy, method: str, path: str, headers: dict[str, str
         except ValueError:
             ok = False
         if not ok:
-            return 403, f"origin: actions from {origin} are not allowed (see --allow-origin)"
+            return origin
     elif origin == "null" or headers.get("sec-fetch-site") == "cross-site":
-        return 403, "origin: actions from another site are not allowed"
+        return "another site"
+    return None
+
+
+def refusal(policy: AccessPolicy, method: str, path: str, headers: dict[str, str], scheme: str):
+    """Why an action request is refused, as (HTTP status, message), or None when allowed.
+
+    `headers` are lower-case names → values. Every request that can change something (any
+    method but GET, HEAD and OPTIONS) under /api/ is guarded: the rig-floor actions and any
+    other control endpoint (such as starting a plan), present or to come."""
+    if method in READ_METHODS or not path.startswith(API_PREFIX):
+        return None
+    foreign = foreign_origin(policy, headers, scheme)
+    if foreign:
+        return 403, f"origin: actions from {foreign} are not allowed (see --allow-origin)"
     ctype = headers.get("content-type", "").split(";")[0].strip().lower()
     # a POST is what an HTML form (or any "simple" cross-site request) can send; other methods
     # need the browser's preflight, so the body rule is for POSTs

@@ -148,20 +148,23 @@ def create_app(settings: Settings) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        viser_server = None
+        viser_server = gate = None
         if settings.viser_port is not None:
             import viser  # the 3-D stack: only when the scene is wanted
 
             from server.scene import Scene
+            from server.scene_gate import SceneGate
 
-            viser_server = viser.ViserServer(
-                host=settings.host, port=settings.viser_port, verbose=False
-            )
-            got = viser_server.get_port()
+            # Viser on loopback, on a port of its own; the gate on the 3-D view's port checks
+            # the websocket's Origin and relays (server/scene_gate.py)
+            viser_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+            gate = SceneGate(settings.host, settings.viser_port, viser_server.get_port(), access)
+            got = gate.start()
             if settings.viser_port not in (0, got):
                 log.warning("viser port %d busy: the 3-D view is on %d", settings.viser_port, got)
             session.attach_scene(Scene(viser_server, session, access))
         app.state.viser = viser_server
+        app.state.viser_port = None if gate is None else gate.port
         session.hub.bind(asyncio.get_running_loop())
         session.start()
         try:
@@ -172,6 +175,8 @@ def create_app(settings: Settings) -> FastAPI:
                 log.warning("the session thread did not stop in time")
             if settings.link is not None:
                 settings.link.stop()
+            if gate is not None:
+                gate.stop()
             if viser_server is not None:
                 viser_server.stop()
             await asyncio.to_thread(plan_jobs.shutdown)
@@ -200,8 +205,7 @@ def create_app(settings: Settings) -> FastAPI:
     app.add_exception_handler(StarletteHTTPException, http_error)
 
     def viser_port() -> int | None:
-        v = getattr(app.state, "viser", None)
-        return None if v is None else v.get_port()
+        return getattr(app.state, "viser_port", None)
 
     # ------------------------------------------------------------------ reads
     @app.get("/api/health", tags=["read"], summary="Liveness: is the session thread stepping?")

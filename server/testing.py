@@ -41,8 +41,7 @@ class LiveServer:
 
     @property
     def viser_port(self) -> int | None:
-        v = getattr(self.app.state, "viser", None)
-        return None if v is None else v.get_port()
+        return getattr(self.app.state, "viser_port", None)  # the 3-D view's (public) port
 
     def start(self) -> LiveServer:
         self.thread.start()
