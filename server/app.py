@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import io
 import json
 import logging
 import socket
@@ -153,11 +154,14 @@ def create_app(settings: Settings) -> FastAPI:
             import viser  # the 3-D stack: only when the scene is wanted
 
             from server.scene import Scene
-            from server.scene_gate import SceneGate
+            from server.scene_gate import BROWSER_BLOCKED_PORTS, SceneGate, inner_port
 
-            # Viser on loopback, on a port of its own; the gate on the 3-D view's port checks
-            # the websocket's Origin and relays (server/scene_gate.py)
-            viser_server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+            # Viser on loopback, on a port of its own that browsers do not open; the gate on
+            # the 3-D view's port checks the websocket's Origin and relays (server/scene_gate.py)
+            with contextlib.redirect_stdout(io.StringIO()):  # its banner names the inner port
+                viser_server = viser.ViserServer(host="127.0.0.1", port=inner_port(), verbose=False)
+            if viser_server.get_port() not in BROWSER_BLOCKED_PORTS:
+                log.warning("no browser-blocked port was free: Viser's loopback port is ordinary")
             gate = SceneGate(settings.host, settings.viser_port, viser_server.get_port(), access)
             got = gate.start()
             if settings.viser_port not in (0, got):

@@ -11,6 +11,11 @@ instead; Viser listens on loopback only, on a port of its own, and the gate rela
   client that is not a browser page (no `Origin`) is relayed to Viser, message for message,
   until either side closes (the close code and reason pass through);
 - plain HTTP (the Viser client's files) is fetched from Viser and answered as Viser answers.
+
+Viser's own port is one that browsers refuse to open (a "bad port" of the Fetch standard,
+`inner_port()`), so a web page cannot go round the gate to Viser even on this machine; when
+every such port is taken (many services on one machine) it falls back to any free port, with a
+warning.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import socket
 import threading
 
 import httpx
@@ -32,7 +38,23 @@ from server.access import AccessPolicy, foreign_origin
 log = logging.getLogger("drilltwin.scene_gate")
 MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # as Viser's own server (large scene messages)
 PORT_TRIES = 100  # the next free port when the asked one is busy (as Viser does)
+# Unprivileged ports on the Fetch standard's "bad port" list: no browser connects to them
+# (https://fetch.spec.whatwg.org/#port-blocking), so Viser's own websocket is out of web pages' reach.
+BROWSER_BLOCKED_PORTS = (1719, 1720, 1723, 2049, 3659, 4045, 4190, 5060, 5061, 6000, 6566)
+BROWSER_BLOCKED_PORTS += (6665, 6666, 6667, 6668, 6669, 6679, 6697, 10080)
 PASSED_HEADERS = ("content-type", "content-encoding", "cache-control", "etag", "last-modified")
+
+
+def inner_port() -> int:
+    """A free loopback port for Viser that browsers will not open (0: none is free, any port)."""
+    for port in BROWSER_BLOCKED_PORTS:
+        with socket.socket() as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+        return port
+    return 0
 
 
 class SceneGate:
