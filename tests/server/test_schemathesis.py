@@ -109,7 +109,9 @@ def _run_groups(url: str, token: str, root: Path) -> tuple[dict, float]:
         out.mkdir(parents=True)
         log = (out / "st.log").open("w")
         cmd = _st_command(url, token, out, group)
-        procs[name] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), log, out)
+        # cwd: schemathesis keeps its cache (.schemathesis/) there, not in the source tree
+        proc = subprocess.Popen(cmd, cwd=out, stdout=log, stderr=subprocess.STDOUT)
+        procs[name] = (proc, log, out)
     runs = {}
     for name, (proc, log, out) in procs.items():
         left = max(1.0, MAX_SECONDS - (time.monotonic() - t0))
