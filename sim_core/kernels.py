@@ -47,6 +47,7 @@ _BINARY = {
     ca.OP_FMIN: "min({}, {})",
     ca.OP_FMAX: "max({}, {})",
     ca.OP_POW: "{} ** {}",
+    ca.OP_ATAN2: "math.atan2({}, {})",
 }
 _UNARY = {
     ca.OP_NEG: "-{}",
@@ -57,15 +58,18 @@ _UNARY = {
     ca.OP_COS: "math.cos({})",
     ca.OP_TAN: "math.tan({})",
     ca.OP_SQRT: "math.sqrt({})",
+    ca.OP_ASIN: "math.asin({})",
     ca.OP_ASSIGN: "{}",
 }
 
 
 def python_source(fn: ca.Function, name: str) -> str:
-    """Straight-line Python for an SX Function of vector inputs and one vector output:
-    `name(in_0, …, in_k, out)` writes the output's nonzeros into `out` (floats and `math`)."""
+    """Straight-line Python for an SX Function of vector inputs and vector outputs:
+    `name(in_0, …, in_k, out)` writes the output's nonzeros into `out` (floats and `math`);
+    with several outputs `name(in_0, …, in_k, out0, out1, …)`, one array each."""
     args = [f"a{i}" for i in range(fn.n_in())]
-    lines = [f"def {name}({', '.join(args)}, out):"]
+    outs = ["out"] if fn.n_out() == 1 else [f"out{j}" for j in range(fn.n_out())]
+    lines = [f"def {name}({', '.join(args + outs)}):"]
     for k in range(fn.n_instructions()):
         op = fn.instruction_id(k)
         o = fn.instruction_output(k)
@@ -73,7 +77,7 @@ def python_source(fn: ca.Function, name: str) -> str:
         if op == ca.OP_INPUT:
             lines.append(f"    w{o[0]} = a{i[0]}[{i[1]}]")
         elif op == ca.OP_OUTPUT:
-            lines.append(f"    out[{o[1]}] = w{i[0]}")
+            lines.append(f"    {outs[o[0]]}[{o[1]}] = w{i[0]}")
         elif op == ca.OP_CONST:
             lines.append(f"    w{o[0]} = {float(fn.instruction_constant(k))!r}")
         elif op in _BINARY:
@@ -124,16 +128,23 @@ def jit_available() -> bool:
 _JITTED: dict[str, Callable] = {}
 
 
-def euler_kernel() -> Callable | None:
-    """The numba-compiled Euler step (see `euler_source`), or None when numba is unavailable
-    or switched off. Compiled once per process; numba caches the machine code on disk."""
+def jitted(name: str, fn: Callable) -> Callable | None:
+    """`fn` (a generated kernel) compiled by numba, or None when numba is unavailable or switched
+    off. Compiled once per process; numba caches the machine code on disk (next to the module,
+    or in NUMBA_CACHE_DIR)."""
     if not jit_available():
         return None
-    if "euler" not in _JITTED:
+    if name not in _JITTED:
         import numba
 
-        _JITTED["euler"] = numba.njit(cache=True)(_euler_kernel.euler_step)
-    return _JITTED["euler"]
+        _JITTED[name] = numba.njit(cache=True)(fn)
+    return _JITTED[name]
+
+
+def euler_kernel() -> Callable | None:
+    """The numba-compiled Euler step (see `euler_source`), or None when numba is unavailable
+    or switched off."""
+    return jitted("euler", _euler_kernel.euler_step)
 
 
 if __name__ == "__main__":

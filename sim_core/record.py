@@ -44,6 +44,7 @@ class RunInfo:
     sensor_offset_m: float  # survey sensor behind the bit, m
     source: str = "simulation"
     plant_kernel: str | None = None  # the simulated plant's Euler step: "numba" or "python"
+    estimator_kernel: str | None = None  # the EKF step: "numba", "casadi" or "filterpy"
 
     @property
     def dt_s(self) -> float:
@@ -139,6 +140,7 @@ class RunRecorder:
             "scenario": sc.name,
             "source": info.source,
             "plant_kernel": info.plant_kernel,
+            "estimator_kernel": info.estimator_kernel,
             "seed": info.seed,
             "controller": sc.controller.kind,
             "steering": sc.controller.steering,

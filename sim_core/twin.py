@@ -70,6 +70,7 @@ class Twin:
         self.estimator = EKFEstimator(
             scenario.estimator, self.store, scenario.dt_s, op.on_bottom_wob_n, scenario.noise
         )
+        self.info = dataclasses.replace(self.info, estimator_kernel=self.estimator.kernel)
         self.supervisor = Supervisor(
             op,
             final_depth_m=float(self.targets_i[-1, 2]),
