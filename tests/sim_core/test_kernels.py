@@ -51,3 +51,20 @@ def test_missing_numba_means_no_compiled_kernel(monkeypatch):
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba raises ImportError
     assert not kernels.jit_available()
     assert kernels.euler_kernel() is None
+
+
+def test_committed_ekf_kernel_is_what_the_model_generates():
+    from sim_core import estimation
+
+    committed = Path(kernels.__file__).with_name("_ekf_kernel.py").read_text()
+    assert ast.dump(ast.parse(committed)) == ast.dump(ast.parse(estimation.ekf_step_source()))
+
+
+def test_ekf_kernel_switched_off_or_missing_leaves_the_casadi_step(monkeypatch):
+    from sim_core.estimation import ekf_kernel
+
+    monkeypatch.setenv(kernels.JIT_ENV, "0")
+    assert ekf_kernel() is None
+    monkeypatch.delenv(kernels.JIT_ENV)
+    monkeypatch.setitem(sys.modules, "numba", None)
+    assert ekf_kernel() is None
