@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import chi2
 
 from sim_core.survey_mode import inc_az, inc_az_jacobian
 from sim_core.telemetry import sym3_matrix
@@ -34,6 +33,8 @@ def nees(error: np.ndarray, cov: np.ndarray) -> float:
 
 def nees_band(dof: int, runs: int, level: float = 0.95) -> tuple[float, float]:
     """Two-sided `level` band of the NEES averaged over `runs` runs of `dof` dimensions."""
+    from scipy.stats import chi2  # a slow import, only where a band is asked for
+
     a = (1.0 - level) / 2.0
     n = dof * runs
     return float(chi2.ppf(a, n) / runs), float(chi2.ppf(1.0 - a, n) / runs)

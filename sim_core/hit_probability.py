@@ -28,17 +28,25 @@ by Gauss–Legendre on u = r·sin τ over the part of [−r, r] within 9σ_u of 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import ndtr, ndtri
-from scipy.stats import qmc
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(96)
 _SIGMA_FLOOR = 1e-9  # m
-# standard normal points in 3-D for the ball probability: scrambled Sobol (fixed seed)
-_BALL_Z = ndtri(np.clip(qmc.Sobol(d=3, scramble=True, seed=0).random(4096), 1e-12, 1 - 1e-12))
+
+
+@functools.cache
+def _ball_z() -> np.ndarray:
+    """Standard normal points in 3-D for the ball probability: scrambled Sobol (fixed seed),
+    drawn once on first use (scipy.stats is a slow import)."""
+    from scipy.stats import qmc
+
+    u = qmc.Sobol(d=3, scramble=True, seed=0).random(4096)
+    return ndtri(np.clip(u, 1e-12, 1 - 1e-12))
 
 
 def plane_basis(t_i: np.ndarray) -> np.ndarray:
@@ -80,7 +88,7 @@ def probability_within_ball(mean_3d: np.ndarray, cov_3d: np.ndarray, radius_m: f
     """P(|X| ≤ r) for X ~ N(mean, cov) in 3-D (m, m²), over 4096 fixed quasi-random points."""
     w, v = np.linalg.eigh(np.asarray(cov_3d, dtype=float))
     ell = v * np.sqrt(np.clip(w, 0.0, None))
-    x = np.asarray(mean_3d, dtype=float) + _BALL_Z @ ell.T
+    x = np.asarray(mean_3d, dtype=float) + _ball_z() @ ell.T
     return float(np.mean(np.einsum("ij,ij->i", x, x) <= radius_m**2))
 
 

@@ -232,21 +232,59 @@ def field_doc(cls: type, name: str) -> str | None:
     return None
 
 
+_PLANS: dict[tuple[type, str], tuple[tuple[str, str, tuple[str, ...] | None], ...]] = {}
+_NAMES: dict[tuple, tuple[str, ...]] = {}
+_SCALARS = (float, int, str)
+
+
+def _plan(cls: type, prefix: str) -> tuple[tuple[str, str, tuple[str, ...] | None], ...]:
+    """(field name, column name, parts) of a record type's fields under `prefix` ("" at the
+    top), worked out once."""
+    plan = _PLANS.get((cls, prefix))
+    if plan is None:
+        plan = tuple(
+            (f.name, f"{prefix}_{f.name}" if prefix else f.name, f.metadata.get("parts"))
+            for f in dataclasses.fields(cls)
+        )
+        _PLANS[(cls, prefix)] = plan
+    return plan
+
+
+def _names(prefix: str, parts: tuple[str, ...] | None, n: int) -> tuple[str, ...]:
+    """The column names of an n-vector field (`prefix_<part>`, or `prefix_<k>` from 0)."""
+    key = (prefix, parts, n)
+    names = _NAMES.get(key)
+    if names is None:
+        names = tuple(
+            f"{prefix}_{k}" for k in (parts if parts is not None and len(parts) == n else range(n))
+        )
+        _NAMES[key] = names
+    return names
+
+
+def _flat_record(out: dict, prefix: str, record: Any) -> None:
+    for name, key, parts in _plan(type(record), prefix):
+        v = getattr(record, name)
+        if type(v) in _SCALARS:
+            out[key] = v
+        else:
+            _flat_into(out, key, v, parts)
+
+
 def _flat_into(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
     if v is None:
         out[prefix] = math.nan
-    elif dataclasses.is_dataclass(v):
-        for f in dataclasses.fields(v):
-            _flat_into(out, f"{prefix}_{f.name}", getattr(v, f.name), f.metadata.get("parts"))
+    elif isinstance(v, np.ndarray) and v.ndim == 1:
+        out.update(zip(_names(prefix, parts, len(v)), v.tolist(), strict=True))
+    elif isinstance(v, bool | np.bool_):
+        out[prefix] = int(v)
     elif isinstance(v, list):
         for k, item in enumerate(v, start=1):
             _flat_into(out, f"{prefix}_{k}", item, None)
-    elif isinstance(v, (np.ndarray, tuple)):
-        names = parts if parts is not None and len(parts) == len(v) else range(len(v))
-        for n, x in zip(names, v, strict=True):
-            out[f"{prefix}_{n}"] = x
-    elif isinstance(v, (bool, np.bool_)):
-        out[prefix] = int(v)
+    elif isinstance(v, np.ndarray | tuple):
+        out.update(zip(_names(prefix, parts, len(v)), v, strict=True))
+    elif dataclasses.is_dataclass(v):
+        _flat_record(out, prefix, v)
     else:
         out[prefix] = v
 
@@ -261,8 +299,7 @@ def flatten(record: Any) -> dict:
     their columns (events, guidance lists): a table takes the union.
     """
     out: dict = {}
-    for f in dataclasses.fields(record):
-        _flat_into(out, f.name, getattr(record, f.name), f.metadata.get("parts"))
+    _flat_record(out, "", record)
     return out
 
 

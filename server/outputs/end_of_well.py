@@ -18,7 +18,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from server.outputs.plots import plot_drilling, plot_path
 from sim_core.deliverables import survey_stations
@@ -62,6 +61,8 @@ def _path_plots(result: RunResult, plot_dir: Path | None = None) -> list[str]:
 
 def _survey_plot(rows: list[dict]) -> str:
     md = [r["md_m"] for r in rows]
+    from matplotlib.figure import Figure  # a slow import: only when drawing
+
     fig = Figure(figsize=(14, 3.8))
     axes = fig.subplots(1, 3)
     axes[0].plot(md, [r["inclination_deg"] for r in rows], "o-", ms=3)

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from sim_core.record import RunResult
 from sim_core.supervisor import Mode
@@ -32,6 +31,8 @@ def plot_path(result: RunResult, path: Path | BinaryIO, targets: np.ndarray) -> 
     est = result.est_path_i
     last = targets[-1]
     az = math.atan2(last[1], last[0])
+    from matplotlib.figure import Figure  # a slow import: only when drawing
+
     fig = Figure(figsize=(15, 5.2))
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     for pts, lab, st in (
@@ -91,6 +92,8 @@ def plot_drilling(result: RunResult, path: Path | BinaryIO) -> Path | BinaryIO:
 
     def col(k):
         return np.array([getattr(f, k) for f in frames], dtype=float)
+
+    from matplotlib.figure import Figure  # a slow import: only when drawing
 
     fig = Figure(figsize=(12, 14))
     axes = fig.subplots(6, 1, sharex=True)

@@ -39,9 +39,9 @@ def write_timeseries_csv(rows: list[dict], path: Path) -> None:
         return
     fields = frame_columns(rows)
     with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        w.writeheader()
-        w.writerows(rows)
+        w = csv.writer(fh)
+        w.writerow(fields)
+        w.writerows([r.get(k, "") for k in fields] for r in rows)
 
 
 def write_outputs(
