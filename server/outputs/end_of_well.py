@@ -74,7 +74,7 @@ def _survey_plot(rows: list[dict]) -> str:
     for a in axes:
         a.set_xlabel("MD (m)")
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.14, top=0.97, wspace=0.25)
     b64 = _png(fig)
     return _img(b64, "survey: inclination, azimuth and DLS against MD")
 

@@ -79,8 +79,8 @@ def plot_path(result: RunResult, path: Path | BinaryIO, targets: np.ndarray) -> 
     ax3.set_ylabel("TVD (m)")
     ax3.set_title("section view")
     ax3.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.subplots_adjust(wspace=0.4)
+    # fixed margins: a tight layout would draw the figure twice to measure it
+    fig.subplots_adjust(left=0.03, right=0.98, bottom=0.11, top=0.93, wspace=0.4)
     fig.savefig(path, dpi=110)
     return path
 
@@ -122,7 +122,7 @@ def plot_drilling(result: RunResult, path: Path | BinaryIO) -> Path | BinaryIO:
     axes[5].set_xlabel("time (s)")
     for a in axes:
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.12, right=0.98, bottom=0.04, top=0.99, hspace=0.12)
     fig.savefig(path, dpi=100)
     return path
 
