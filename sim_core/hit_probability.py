@@ -40,7 +40,7 @@ _SIGMA_FLOOR = 1e-9  # m
 
 
 @functools.cache
-def _ball_z() -> np.ndarray:
+def ball_points() -> np.ndarray:
     """Standard normal points in 3-D for the ball probability: scrambled Sobol (fixed seed),
     drawn once on first use (scipy.stats is a slow import)."""
     from scipy.stats import qmc
@@ -88,7 +88,7 @@ def probability_within_ball(mean_3d: np.ndarray, cov_3d: np.ndarray, radius_m: f
     """P(|X| ≤ r) for X ~ N(mean, cov) in 3-D (m, m²), over 4096 fixed quasi-random points."""
     w, v = np.linalg.eigh(np.asarray(cov_3d, dtype=float))
     ell = v * np.sqrt(np.clip(w, 0.0, None))
-    x = np.asarray(mean_3d, dtype=float) + _ball_z() @ ell.T
+    x = np.asarray(mean_3d, dtype=float) + ball_points() @ ell.T
     return float(np.mean(np.einsum("ij,ij->i", x, x) <= radius_m**2))
 
 

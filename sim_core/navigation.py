@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_core.estimation import Estimate
-from sim_core.frames import R_I_IC, bit_direction_i, control_to_inertial
+from sim_core.frames import R_I_IC, bit_direction_i
 from sim_core.guidance import position_direction_cov as _cov
 from sim_core.model import ParamStore
 from sim_core.plant import PlantState
@@ -41,6 +41,7 @@ class HoleDirection:
         self.memory = memory_m
         self.v = np.array([0.0, 0.0, 1.0]) * memory_m
         self.last_i = np.zeros(3)
+        self._unit = self._normalised()
 
     def update(self, bit_i: np.ndarray) -> np.ndarray:
         """Feed the bit position now; returns the unit hole direction."""
@@ -49,20 +50,26 @@ class HoleDirection:
         if step > 0.0:
             self.v = self.v * math.exp(-step / self.memory) + d
             self.last_i = bit_i
-        return self.unit
+            self._unit = self._normalised()
+        return self._unit
 
     def update_attitude(
         self, phi: float, theta: float, psi: float, alpha_rad: float, md_increment_m: float
     ) -> np.ndarray:
-        """Feed the attitude ({Ic}, rad) and the MD drilled this step (m); returns the unit."""
+        """Feed the attitude ({Ic}, rad) and the MD drilled this step (m); returns the unit
+        (the same array until the hole grows: do not modify it)."""
         if md_increment_m > 0.0:
             d = bit_direction_i(phi, theta, psi, alpha_rad)
             self.v = self.v * math.exp(-md_increment_m / self.memory) + md_increment_m * d
-        return self.unit
+            self._unit = self._normalised()
+        return self._unit
+
+    def _normalised(self) -> np.ndarray:
+        return self.v / math.sqrt(float(self.v @ self.v))
 
     @property
     def unit(self) -> np.ndarray:
-        return self.v / math.sqrt(float(self.v @ self.v))
+        return self._unit
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,25 +94,27 @@ class Navigation:
         self.hole = HoleDirection()  # from the estimate
         self.true_hole = HoleDirection()  # from the truth (simulation only)
         # the step drilled along the attitude it started from (forward Euler, as the model)
-        self._md, self._att = 0.0, np.zeros(3)
-        self._true_md, self._true_att = 0.0, np.zeros(3)
+        self._md, self._att = 0.0, (0.0, 0.0, 0.0)
+        self._true_md, self._true_att = 0.0, (0.0, 0.0, 0.0)
 
     def update(self, est: Estimate, truth: PlantState | None) -> Fix:
-        bit_i = control_to_inertial(est.x[0:3])
+        x = est.x
+        bit_i = np.array([-x[2], x[1], x[0]])  # frames.control_to_inertial
         if self.mode == "attitude":
             alpha = self.store.params.alpha_rad
             tangent_i = self.hole.update_attitude(*self._att, alpha, est.md_m - self._md)
-            self._md, self._att = est.md_m, est.x[3:6].copy()
+            self._md, self._att = est.md_m, (x[3], x[4], x[5])
         else:
             tangent_i = self.hole.update(bit_i)
         if truth is None:
             return Fix(bit_i, tangent_i)
-        true_bit = control_to_inertial(truth.x[0:3])
+        tx = truth.x
+        true_bit = np.array([-tx[2], tx[1], tx[0]])
         if self.mode == "attitude":
             alpha = self.store.params.alpha_rad
             inc = truth.l_drilled_m - self._true_md
             true_t = self.true_hole.update_attitude(*self._true_att, alpha, inc)
-            self._true_md, self._true_att = truth.l_drilled_m, truth.x[3:6].copy()
+            self._true_md, self._true_att = truth.l_drilled_m, (tx[3], tx[4], tx[5])
         else:
             true_t = self.true_hole.update(true_bit)
         return Fix(bit_i, tangent_i, true_bit, true_t)

@@ -20,7 +20,7 @@ import numpy as np
 from sim_core.config import Scenario
 from sim_core.estimation import Estimate
 from sim_core.guidance import TargetGuidance, guidance_for_targets, with_std
-from sim_core.hit_probability import ProcessNoise, TargetHit, target_hit
+from sim_core.hit_probability import ProcessNoise, TargetHit, ball_points, target_hit
 from sim_core.model import ParamStore
 from sim_core.navigation import Fix, position_direction_cov
 from sim_core.survey_mode import SurveyLog, survey_guidance
@@ -42,6 +42,7 @@ class RigFloorGuidance:
         self.w_pos = 0.0 if nz is None else nz.w_pos
         self.w_angle = 0.0 if nz is None else nz.w_omega
         self.rop = 1.0e-3 if scenario is None else scenario.rop.nominal_m_s
+        ball_points()  # drawn (and scipy.stats imported) now rather than as the bit passes a target
         self.reset()
 
     def reset(self) -> None:
