@@ -1,14 +1,18 @@
-"""Speed of a full S3 run (PID + EKF, dt = 0.1 s): simulated seconds per wall second on one
-core, and the per-tick cost of each stage of the loop — before (the plant's pure path,
-`model.derivative` per tick, every Frame built), after (the plant's compiled kernel, when numba
-is installed) and after headless (`Twin.run(headless=True)`: no rig-floor guidance refresh, no
-Frames for ticks without events; the same summary), side by side and measured in the same
-process, so the ratios compare like with like on a shared machine.
+"""Speed of a full S3 run (PID + EKF, dt = 0.1 s): simulated seconds per CPU second of one
+core, and the per-tick cost of each stage of the loop — before (the pure path: the plant calls
+`model.derivative`, the EKF its CasADi function, every Frame built), after (the compiled
+kernels of the plant and the EKF, when numba is installed) and after headless
+(`Twin.run(headless=True)`: no rig-floor guidance refresh, no Frames for ticks without events;
+the same summary), side by side and measured in the same process, so the ratios compare like
+with like on a shared machine.
 
     python benchmarks/bench_speed.py [--scenario scenarios/s3-competition-noisy.yaml] [--repeat 3]
 
-Stages are timed by wrapping the twin's collaborators; the wrappers add ~1 µs per call, so the
-stage sum is a little above the untimed tick cost.
+Times are the CPU time of the benchmark's thread (`time.thread_time`), which a loaded machine
+inflates far less than wall time. Stages are timed by wrapping the twin's collaborators; the
+wrappers add ~1 µs per call, so the stage sum is a little above the untimed tick cost. The
+figures of an earlier version of the code come from running this script against its checkout
+(`PYTHONPATH=<checkout> python benchmarks/bench_speed.py`).
 """
 
 from __future__ import annotations
@@ -29,13 +33,16 @@ from sim_core.twin import Twin
 ROOT = Path(__file__).resolve().parent.parent
 
 
+clock_ns = time.thread_time_ns  # CPU time of this thread: a loaded machine does not inflate it
+
+
 def timed(store, name, fn):
     def wrapper(*a, **k):
-        t0 = time.perf_counter_ns()
+        t0 = clock_ns()
         try:
             return fn(*a, **k)
         finally:
-            store[name] += time.perf_counter_ns() - t0
+            store[name] += clock_ns() - t0
 
     return wrapper
 
@@ -62,9 +69,9 @@ def whole_runs(sc, fast: bool, headless: bool, repeat: int) -> tuple[list[float]
         with plant_path(fast):
             tw = Twin(sc, seed=k)
         kernel = tw.source.plant.kernel
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         tw.run(headless=headless)
-        rates.append(tw.t / (time.perf_counter() - t0))
+        rates.append(tw.t / (time.thread_time() - t0))
         ticks, sim_t = tw.tick, tw.t
     return rates, ticks, sim_t, kernel
 
@@ -87,17 +94,17 @@ def stage_table(sc, fast: bool, headless: bool) -> tuple[dict[str, float], float
     tw._frame = timed(store, "frame assembly", tw._frame)
     record = RunRecorder(tw.info)
     n = 0
-    t0 = time.perf_counter_ns()
+    t0 = clock_ns()
     while not tw.done:
         f, fix = tw._tick(headless)
-        t1 = time.perf_counter_ns()
+        t1 = clock_ns()
         if f is None:
             record.add_positions(fix.bit_i, fix.true_bit_i)
         else:
             record.add(f)
-        store["recording (RunRecorder)"] += time.perf_counter_ns() - t1
+        store["recording (RunRecorder)"] += clock_ns() - t1
         n += 1
-    total = time.perf_counter_ns() - t0
+    total = clock_ns() - t0
     out = {k: v / n / 1e3 for k, v in store.items()}
     out["loop glue (rest)"] = (total - sum(store.values())) / n / 1e3
     return out, total / n / 1e3

@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from sim_core import kernels
+from sim_core import _ekf_kernel, kernels
 from sim_core.backend import CASADI, BufferedFunction
 from sim_core.config import EstimatorConfig, NoiseConfig
 from sim_core.frames import R_I_IC, wrap_to_pi
@@ -286,10 +286,6 @@ def ekf_step_source() -> str:
 def ekf_kernel() -> Callable | None:
     """The numba-compiled EKF step (`ekf_step_source`), or None when numba is unavailable or
     switched off (`DRILLTWIN_JIT=0`): the filter then calls the CasADi function (pure path)."""
-    if not kernels.jit_available():
-        return None
-    from sim_core import _ekf_kernel  # 5,000 generated lines: loaded only to be compiled
-
     return kernels.jitted("ekf", _ekf_kernel.ekf_step)
 
 

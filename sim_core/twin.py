@@ -145,10 +145,11 @@ class Twin:
         return frame
 
     def _tick(self, headless: bool) -> tuple[Frame | None, Fix]:
-        """One tick; (its Frame, the bit's fix). Headless: no rig-floor guidance refresh, and a
-        Frame only for a tick with events (transitions, a survey booked, targets passed, a
-        fallback) or the last one — None otherwise (the run's scores need only the bit
-        positions of the fix, `RunRecorder.add_positions`)."""
+        """One tick; (its Frame, the bit's fix). Headless (nobody reads the ticks between
+        events): no rig-floor guidance refresh, and a Frame only for a tick with events
+        (transitions, a survey booked, targets passed, a fallback) or the last one — None
+        otherwise (the run's scores need only the bit positions of the fix,
+        `RunRecorder.add_positions`)."""
         m, sup = self.meas, self.supervisor
         truth = self.source.truth()
         est = self.estimator.step(m, update=not self.surveys.holds_imu)
@@ -157,27 +158,21 @@ class Twin:
         want = self.steering.demand(self.t, sup.phase, fix, est, self.rig_floor.next_target)
         mode = sup.step(self.t, m, est, want.orient_error(est))
         out, booked = self._control(mode, m, est, fix, want)
-        frame = None
         if not headless:
             self.rig_floor.update(self.tick, est, fix, self.surveys.log)
-        if (
-            not headless
-            or booked is not None
-            or passed
-            or out.fallback
-            or len(sup.transitions) != self._n_transitions
-        ):
-            frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
         self._fire_events(float((est if truth is None else truth).x[0]))
         self.meas = self.source.step(out.command)
         self.t = self.meas.t_s
         self.tick += 1
-        if self.done:  # the Frame tells how the run stands after its tick
-            if frame is None:  # what it reads is as it was before the source stepped
-                frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
-            frame.terminated, frame.truncated = self.terminated, self.truncated
-        if frame is not None:
-            self.last_frame = frame
+        news = len(sup.transitions) != self._n_transitions  # since the last Frame
+        events = booked is not None or passed or out.fallback or news
+        if headless and not events and not self.done:
+            return None, fix
+        # what the Frame reads is as it was before the source stepped (stepping the source
+        # and the scenario's events change none of it); it tells how the run stands after
+        frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
+        frame.terminated, frame.truncated = self.terminated, self.truncated
+        self.last_frame = frame
         return frame, fix
 
     def _control(
