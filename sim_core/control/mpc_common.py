@@ -108,6 +108,11 @@ def n_par(n: int) -> int:
     return 7 + 3 + 3 * n + 3 + 3 + len(_SCALARS)
 
 
+def scalar_index(name: str, n: int) -> int:
+    """Index of the scalar `name` (one of `_SCALARS`) in the parameter vector (horizon n)."""
+    return n_par(n) - len(_SCALARS) + _SCALARS.index(name)
+
+
 @dataclass
 class StepData:
     """The numbers one solve needs, in {Ic} (m, rad, N, RPM)."""
@@ -284,6 +289,7 @@ class PredictiveController:
     """
 
     name = "predictive"
+    kernel = "casadi"  # the solver path (the NMPC may take its compiled one: "numba")
 
     def __init__(self, sc: Scenario, store: ParamStore | ModelParams, simple: SimpleOperations):
         self.sc = sc
