@@ -42,7 +42,7 @@ that Ts to the directional PID with its own references; each such step counts on
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
 import time
 from dataclasses import dataclass
@@ -350,12 +350,10 @@ class PredictiveController:
         assert plan is not None
         phi = float(ctx.est.x[3])
         phi_cmd = unwrap_near(self.phi_cmd, phi)
-        ctx2 = dataclasses.replace(
-            ctx,
-            entered=False,
-            phi_ref=phi_cmd,
-            dls_required_rad_m=float(plan.u0[2]) * self.params.dls_rad_m,
-        )
+        ctx2 = copy.copy(ctx)  # (as dataclasses.replace, without re-running __init__ a tick)
+        ctx2.entered = False
+        ctx2.phi_ref = phi_cmd
+        ctx2.dls_required_rad_m = float(plan.u0[2]) * self.params.dls_rad_m
         out = self.inner.step(ctx2)
         if self.cfg.wob_control == "mpc":
             out.command = Command(out.command.td_rpm, float(plan.u0[1]), out.command.motor_on)
@@ -417,9 +415,7 @@ class PredictiveController:
         if ctx.track is not None and ctx.path is not None:
             tr = ctx.track
             t_ref = inertial_to_control(tr.tangent_i)
-            refs = np.array(
-                [inertial_to_control(ctx.path.point_at(tr.s_closest + s)) for s in dist]
-            )
+            refs = inertial_to_control(ctx.path.points_at(tr.s_closest + dist))
             # beyond the end the path continues along its last tangent
             over = tr.s_closest + dist - ctx.path.length_m
             end_t = inertial_to_control(ctx.path.tangent_at(ctx.path.length_m))
