@@ -3,16 +3,26 @@
 2 workers and the local pool against a local Ray head, on a smaller sweep.
 
     python benchmarks/bench_planner.py [--seeds 10] [--workers 2] [--scaling-seeds 2] [--no-ray]
+        [--dir DIR] [--only full|pool1|pool2|ray ...]
 
 Every sweep starts from an empty cache (each run is computed). Prints the wall time, runs per
 second and runs per second per worker, the median wall time of one run inside a worker, and the
 machine's load average (the machine may be shared: read the figures with it). The aim for the
 300-run sweep on two cores is ≤ 2 minutes.
+
+Partial figures: every sweep prints its progress (runs computed, wall time so far, runs/s) every
+`--every` runs, and on Ctrl-C the figures so far. With `--dir DIR` each sweep keeps its cache and
+a ledger (runs computed, wall time spent computing them, load averages seen) in DIR/<sweep>: run
+again with the same DIR and a sweep computes only what is missing, adding its wall time to the
+ledger, so a sweep stopped part way can be finished later and its figures are the sums over the
+sittings (say so when quoting them: the load may differ between sittings).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import os
 import socket
 import statistics
@@ -31,6 +41,7 @@ from server.planner.request import parse_request  # noqa: E402
 from sim_core.config import load_scenario  # noqa: E402
 
 RAY_ENV = {"RAY_AUTH_MODE": "disabled", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+SWEEPS = ("full", "pool1", "pool2", "ray")
 
 
 def request(seeds: int) -> dict:
@@ -46,39 +57,103 @@ def request(seeds: int) -> dict:
     }
 
 
-def sweep(label: str, executor, seeds: int) -> dict:
+class Ledger:
+    """What a sweep has computed over its sittings: runs, floors, wall time, load averages."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+        data = {}
+        if path is not None and path.exists():
+            data = json.loads(path.read_text())
+        self.runs = int(data.get("runs", 0))
+        self.floors = int(data.get("floors", 0))
+        self.wall_s = float(data.get("wall_s", 0.0))
+        self.loads = list(data.get("loads", []))
+        self.sittings = int(data.get("sittings", 0))
+
+    def save(self) -> None:
+        if self.path is None:
+            return
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(
+            json.dumps(
+                {
+                    "runs": self.runs,
+                    "floors": self.floors,
+                    "wall_s": self.wall_s,
+                    "loads": self.loads,
+                    "sittings": self.sittings,
+                }
+            )
+        )
+        os.replace(tmp, self.path)
+
+
+def line(label: str, led: Ledger, workers: int, total: int, extra: str = "") -> str:
+    rate = led.runs / led.wall_s if led.wall_s > 0 else 0.0
+    loads = f"{min(led.loads):.1f}–{max(led.loads):.1f}" if led.loads else "?"
+    return (
+        f"{label:<28} {led.runs:>4}/{total} runs (+{led.floors} floors)  {workers} workers  "
+        f"wall {led.wall_s:7.1f} s  {rate:.3f} runs/s ({rate / workers:.3f} per worker)  "
+        f"load {loads}  sittings {led.sittings}{extra}"
+    )
+
+
+def sweep(label: str, slug: str, executor, seeds: int, keep: Path | None, every: int) -> dict:
+    """One sweep; the figures count only the runs computed (by this or earlier sittings)."""
     settings = parse_request(request(seeds))
-    with tempfile.TemporaryDirectory() as out:
-        load0 = os.getloadavg()[0]
-        t0 = time.perf_counter()
-        p = Planner(settings, executor, out)
-        try:
-            doc = p.run()
-        finally:
-            executor.close()
-        wall = time.perf_counter() - t0
-        load1 = os.getloadavg()[0]
-    runs = len(doc["runs"])
+    total = settings.max_runs
+    tmp = None
+    if keep is None:
+        tmp = tempfile.TemporaryDirectory()
+        out = Path(tmp.name)
+    else:
+        out = keep / slug
+        out.mkdir(parents=True, exist_ok=True)
+    led = Ledger(None if keep is None else out / "ledger.json")
+    led.sittings += 1
+    led.loads.append(round(os.getloadavg()[0], 2))
+    base_wall = led.wall_s
+    t0 = time.perf_counter()
+    last_print = [led.runs]
+
+    def progress(done: int, _total: int, what: str) -> None:
+        if what.endswith("(cached)"):
+            return
+        if what.startswith("floor"):
+            led.floors += 1
+        else:
+            led.runs += 1
+        led.wall_s = base_wall + time.perf_counter() - t0
+        if led.runs % 10 == 0:
+            led.loads.append(round(os.getloadavg()[0], 2))
+        led.save()
+        if led.runs - last_print[0] >= every:
+            last_print[0] = led.runs
+            print("  … " + line(label, led, executor.workers, total), flush=True)
+
+    p = Planner(settings, executor, out, progress=progress)
+    try:
+        doc = p.run()
+    except KeyboardInterrupt:
+        led.wall_s = base_wall + time.perf_counter() - t0
+        led.save()
+        print("interrupted: " + line(label, led, executor.workers, total), flush=True)
+        raise
+    finally:
+        executor.close()
+        if tmp is not None:
+            tmp.cleanup()
+    led.wall_s = base_wall + time.perf_counter() - t0
+    led.loads.append(round(os.getloadavg()[0], 2))
+    led.save()
     per_run = statistics.median(r["wall_time_s"] for r in doc["runs"])
-    w = doc["progress"]["workers"]
-    row = {
-        "label": label,
-        "runs": runs,
-        "workers": w,
-        "wall_s": wall,
-        "runs_s": runs / wall,
-        "runs_s_worker": runs / wall / w,
-        "run_median_s": per_run,
-        "load": (load0, load1),
-        "best": doc["recommended"]["option"]["key"] if doc["recommended"] else None,
-    }
+    best = doc["recommended"]["option"]["key"] if doc["recommended"] else None
     print(
-        f"{label:<28} {runs:>4} runs  {w} workers  wall {wall:7.1f} s  {row['runs_s']:.2f} runs/s "
-        f"({row['runs_s_worker']:.2f} per worker)  one run {per_run:.2f} s  "
-        f"load {load0:.1f}→{load1:.1f}  best {row['best']}",
+        line(label, led, executor.workers, total, f"  one run {per_run:.2f} s  best {best}"),
         flush=True,
     )
-    return row
+    return {"wall_s": led.wall_s, "runs": led.runs, "workers": executor.workers}
 
 
 def ray_head(port: int) -> subprocess.Popen:
@@ -95,8 +170,25 @@ def ray_head(port: int) -> subprocess.Popen:
                 return proc
         except OSError:
             time.sleep(0.5)
-    proc.terminate()
+    stop_ray_head(proc)
     raise SystemExit("the Ray head did not start")
+
+
+def stop_ray_head(proc: subprocess.Popen) -> None:
+    """Stop the head started by ray_head and every process of its session (its process group:
+    raylet, GCS, the `ray::` workers)."""
+    proc.terminate()
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout=45)
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, 9)
+
+
+def ratio(a: dict | None, b: dict | None) -> float | None:
+    """a's wall time per computed run over b's."""
+    if not a or not b or not a["runs"] or not b["runs"]:
+        return None
+    return (a["wall_s"] / a["runs"]) / (b["wall_s"] / b["runs"])
 
 
 def main() -> None:
@@ -105,16 +197,30 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--scaling-seeds", type=int, default=2, help="seeds of the scaling sweeps")
     ap.add_argument("--no-ray", action="store_true")
-    ap.add_argument("--skip-full", action="store_true", help="only the scaling sweeps")
+    ap.add_argument("--only", nargs="+", choices=SWEEPS, default=list(SWEEPS))
+    ap.add_argument("--dir", type=Path, default=None, help="keep caches and ledgers (resumable)")
+    ap.add_argument("--every", type=int, default=10, help="print progress every N runs")
     args = ap.parse_args()
-    print(f"cores: {os.cpu_count()}, load average {os.getloadavg()}")
-    if not args.skip_full:
-        sweep(f"full sweep, pool ×{args.workers}", LocalPool(args.workers), args.seeds)
+    print(f"cores: {os.cpu_count()}, load average {os.getloadavg()}", flush=True)
     s = args.scaling_seeds
-    one = sweep("scaling, pool ×1", LocalPool(1), s)
-    two = sweep("scaling, pool ×2", LocalPool(2), s)
-    print(f"speed-up 1 → 2 workers: {one['wall_s'] / two['wall_s']:.2f}×")
-    if args.no_ray:
+    res: dict[str, dict] = {}
+    if "full" in args.only:
+        res["full"] = sweep(
+            f"full sweep, pool ×{args.workers}",
+            f"full-{args.seeds}s-{args.workers}w",
+            LocalPool(args.workers),
+            args.seeds,
+            args.dir,
+            args.every,
+        )
+    if "pool1" in args.only:
+        res["pool1"] = sweep("scaling, pool ×1", f"pool1-{s}s", LocalPool(1), s, args.dir, 10)
+    if "pool2" in args.only:
+        res["pool2"] = sweep("scaling, pool ×2", f"pool2-{s}s", LocalPool(2), s, args.dir, 10)
+    r = ratio(res.get("pool1"), res.get("pool2"))
+    if r is not None:
+        print(f"speed-up 1 → 2 workers: {r:.2f}× (wall time per run, ×1 over ×2)")
+    if args.no_ray or "ray" not in args.only:
         return
     for k, v in RAY_ENV.items():  # read when Ray is imported
         os.environ[k] = v
@@ -128,15 +234,17 @@ def main() -> None:
         port = sk.getsockname()[1]
     head = ray_head(port)
     try:
-        rr = sweep("scaling, Ray head (2 CPUs)", RayExecutor(f"127.0.0.1:{port}"), s)
-        print(f"Ray against the pool (×2): {rr['wall_s'] / two['wall_s']:.2f}× the wall time")
+        ex = RayExecutor(f"127.0.0.1:{port}")
+        res["ray"] = sweep("scaling, Ray head (2 CPUs)", f"ray-{s}s", ex, s, args.dir, 10)
     finally:
-        head.terminate()
-        try:
-            head.wait(timeout=45)
-        except subprocess.TimeoutExpired:
-            os.killpg(head.pid, 9)
+        stop_ray_head(head)
+    r = ratio(res.get("ray"), res.get("pool2"))
+    if r is not None:
+        print(f"Ray against the pool (×2): {r:.2f}× the wall time per run")
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:
+        sys.exit(130)

@@ -179,7 +179,9 @@ def create_app(settings: Settings) -> FastAPI:
             got = viser_server.get_port()
             if settings.viser_port not in (0, got):
                 log.warning("viser port %d busy: the 3-D view is on %d", settings.viser_port, got)
-            session.attach_scene(Scene(viser_server, session, access))
+            scene = Scene(viser_server, session, access, plans=plan_jobs.plan_file)
+            app.state.candidates = scene.candidates
+            session.attach_scene(scene)
         app.state.viser = viser_server
         session.hub.bind(asyncio.get_running_loop())
         session.start()
@@ -433,7 +435,9 @@ def create_app(settings: Settings) -> FastAPI:
         return await rebuild(f"scenario {sc.name}", scenario=sc)
 
     _add_deliverables(app, session)
-    add_plan_routes(app, plan_jobs)  # /api/plans: plan jobs in worker processes
+    add_plan_routes(
+        app, plan_jobs, lambda: getattr(app.state, "candidates", None)
+    )  # /api/plans: plan jobs in worker processes
     app.state.plan_jobs = plan_jobs
 
     # ------------------------------------------------------------------ the page

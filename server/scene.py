@@ -27,6 +27,8 @@ import viser.transforms as vtf
 from viser import uplot
 
 from server.access import AccessPolicy
+from server.planner.output import CANDIDATE_PATHS
+from server.planner.scene import CandidatePaths, PlanSource
 from server.resources import bundled_scenarios
 from server.session import ActionResult, invalid
 from sim_core.config import ScenarioError, load_scenario
@@ -229,7 +231,13 @@ class BHABody:
 class Scene:
     """The 3-D view and GUI of one Session (see the module docstring)."""
 
-    def __init__(self, server: viser.ViserServer, session, access: AccessPolicy | None = None):
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        session,
+        access: AccessPolicy | None = None,
+        plans: PlanSource | None = None,
+    ):
         self.server = server
         self.session = session
         self.access = access if access is not None else AccessPolicy()
@@ -249,6 +257,7 @@ class Scene:
             "/bit_frame", axes_length=0.06, axes_radius=0.0025, origin_radius=0.004
         )
         self.ref_point = sc.add_icosphere("/aim", radius=0.006, color=C_AIM)
+        self.candidates = CandidatePaths(server, plans)  # a plan's best options' paths
         self._buf = {
             k: deque(maxlen=PLOT_WINDOW_TICKS) for k in ("t", "wob", "rop", "hm", "tdc", "td")
         }
@@ -264,6 +273,7 @@ class Scene:
         self.static = []
         self.true_path.clear()
         self.est_path.clear()
+        self.candidates.new_run(info.targets_i)
         for b in self._buf.values():
             b.clear()
         targets = info.targets_i
@@ -363,6 +373,22 @@ class Scene:
         cam.up = (0.0, 0.0, -1.0)
         self._refresh_controls(info)
 
+    def poll(self) -> None:
+        """Periodic work that does not wait for Frames (the session thread calls it a few times
+        a second, running or not): the candidate paths of a plan as it progresses."""
+        c = self.candidates
+        if c.wanted.show != bool(self.c_cand.value):
+            self.c_cand.value = c.wanted.show  # set through REST: the panel follows
+        if int(self.s_cand.value) != c.wanted.top:
+            self.s_cand.value = c.wanted.top
+        with self.server.atomic():
+            changed = c.refresh()
+        legend = c.legend_html()
+        if legend != self.h_cand.content:
+            self.h_cand.content = legend
+        if changed:
+            self.server.flush()
+
     def new_bent_angle(self, alpha_rad: float) -> None:
         """Another bent sub fitted (α in rad)."""
         self.alpha_rad = alpha_rad
@@ -433,6 +459,12 @@ class Scene:
             names = list(bundled_scenarios()) or ["(none)"]
             self.d_scen = gui.add_dropdown("Scenario", names)
             self.b_scen = gui.add_button("Load scenario (new run)")
+        with gui.add_folder("Plan candidates"):
+            self.c_cand = gui.add_checkbox(
+                "Show paths", False, hint="the best options of the latest plan (planner page)"
+            )
+            self.s_cand = gui.add_slider("Best options", 1, CANDIDATE_PATHS, 1, 3)
+            self.h_cand = gui.add_html("")
         with gui.add_folder("Plots"):
             # Rolling plots: x is seconds before now on a fixed range, so the client's x scale
             # never has to follow a moving window. y scales itself, except on near-constant
@@ -597,6 +629,28 @@ class Scene:
                 fut.add_done_callback(
                     lambda f: None if f.result().ok else report(event, "Speed", f.result())
                 )
+
+        @self.c_cand.on_update
+        def _(event) -> None:
+            client = getattr(event, "client", None)
+            if client is None:
+                return  # the panel following a change made through REST
+            if not self.may_control(client.client_id):
+                report(event, "Refused", locked)
+                self.c_cand.value = self.candidates.wanted.show
+                return
+            self.candidates.want(show=bool(self.c_cand.value))
+
+        @self.s_cand.on_update
+        def _(event) -> None:
+            client = getattr(event, "client", None)
+            if client is None:
+                return
+            if not self.may_control(client.client_id):
+                report(event, "Refused", locked)
+                self.s_cand.value = self.candidates.wanted.top
+                return
+            self.candidates.want(top=int(self.s_cand.value))
 
         @control(self.b_bent.on_click)
         def _(event) -> None:

@@ -65,6 +65,7 @@ log = logging.getLogger("drilltwin.session")
 SPEED_MIN, SPEED_MAX = 1.0, 200.0
 HISTORY_CAP = 200_000  # frames kept for GET /api/frames (a whole S3 run is ~7,800)
 RECENT_TRANSITIONS = 8
+SCENE_POLL_S = 0.5  # the scene's periodic work (a plan's candidate paths), running or not
 
 
 @dataclass
@@ -196,6 +197,7 @@ class Session:
         self.hub = FeedHub()
         self.scene = None  # set by attach_scene; called from the session thread only
         self.scene_errors = 0
+        self._last_scene_poll = 0.0
         self.twin: Twin | FramePlayer = self._make_runner(scenario) if runner is None else runner
         self.run_id = 0
         self.state = "running" if autostart else "idle"
@@ -385,6 +387,9 @@ class Session:
             self._publish()
         if frames or dirty:
             self._scene_call("update", frames, self.record, self.latest["status"])
+        if now - self._last_scene_poll >= SCENE_POLL_S and hasattr(self.scene, "poll"):
+            self._last_scene_poll = now
+            self._scene_call("poll")
 
     def _end_run_on_error(self, exc: BaseException) -> None:
         """A run raised (stepping, recording, publishing, looping): that run ends in the

@@ -8,19 +8,24 @@ it, fetch its files and the scenario of an option to load into the twin.
     DELETE /api/plans/{id}             cancel (the partial plan stays)
     GET    /api/plans/{id}/scenario    ?option=KEY (default: the recommended one): a scenario
     GET    /api/plans/{id}/files/NAME  plan.csv, distributions.png, paths.png, recommended.yaml
+    GET    /api/scene/candidates       what the 3-D view shows of a plan's best options
+    POST   /api/scene/candidates       {show, plan_id, top}: show or hide them
 """
 
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable
 from typing import Annotated
 
 from fastapi import FastAPI, Query
 from fastapi.responses import FileResponse, JSONResponse
+from pydantic import BaseModel, ConfigDict, Field
 
 from server.planner.errors import PlanError
 from server.planner.files import DISTRIBUTIONS_PNG, PATHS_PNG, PLAN_CSV, RECOMMENDED
 from server.planner.jobs import PlanBusy, PlanJobs
+from server.planner.output import CANDIDATE_PATHS
 from server.planner.request import PlanRequest, parse_request
 from sim_core.planning.options import Option, option_scenario
 
@@ -32,12 +37,31 @@ FILES = {
 }
 
 
+class CandidatesRequest(BaseModel):
+    """Show or hide a plan's best options' paths in the 3-D view."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    show: bool = Field(True, description="show (true) or hide (false) the paths")
+    plan_id: str | None = Field(
+        None, max_length=64, description="the plan (default: the latest one, as plans start)"
+    )
+    top: int | None = Field(
+        None, ge=1, le=CANDIDATE_PATHS, description="how many of the best options (default 3)"
+    )
+
+
 def _err(code: int, msg: str) -> JSONResponse:
     return JSONResponse({"detail": msg}, status_code=code)
 
 
-def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
-    """The /api/plans endpoints on `app`, backed by `jobs`."""
+def add_plan_routes(app: FastAPI, jobs: PlanJobs, candidates: Callable[[], object | None]) -> None:
+    """The /api/plans and /api/scene/candidates endpoints on `app`, backed by `jobs` and the
+    3-D view's candidate-path layer (`candidates()`: a `scene.CandidatePaths`, None without a
+    3-D view)."""
+
+    def no_scene() -> JSONResponse:
+        return _err(409, "show: this server has no 3-D view")
 
     def no_job(jid: str) -> JSONResponse:
         return _err(404, f"id: no plan {jid!r}")
@@ -52,6 +76,9 @@ def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
             return _err(422, str(exc))
         except PlanBusy as exc:
             return _err(409, str(exc))
+        layer = candidates()
+        if layer is not None:
+            layer.want(latest=True)  # the 3-D view follows the new plan (cleared until it has runs)
         return JSONResponse(
             {"id": job.id, "status": job.status, "total": job.settings.max_runs}, status_code=202
         )
@@ -110,6 +137,28 @@ def add_plan_routes(app: FastAPI, jobs: PlanJobs) -> None:
         if not path.exists():
             return _err(404, f"name: {name} is not written yet")
         return FileResponse(path, media_type=FILES[name])
+
+    @app.get("/api/scene/candidates", tags=["plans"], summary="A plan's paths in the 3-D view")
+    def get_candidates() -> JSONResponse:
+        """What is asked (show, plan_id, top) and what the 3-D view draws (`drawn`: rank,
+        option, the seed of the median run drawn, colour), or why nothing (`note`)."""
+        layer = candidates()
+        if layer is None:
+            return no_scene()
+        return JSONResponse(layer.status())
+
+    @app.post("/api/scene/candidates", tags=["plans"], summary="Show a plan's paths in 3-D")
+    def set_candidates(body: CandidatesRequest) -> JSONResponse:
+        """Show (or hide) the reference path and the median run of the plan's best `top`
+        options in the 3-D view, each labelled; drawn within a second, redrawn as the plan
+        progresses, cleared when a new plan starts or the twin drills other targets."""
+        layer = candidates()
+        if layer is None:
+            return no_scene()
+        if body.plan_id is not None and jobs.get(body.plan_id) is None:
+            return _err(404, f"plan_id: no plan {body.plan_id!r}")
+        layer.want(show=body.show, plan_id=body.plan_id, top=body.top, latest=body.plan_id is None)
+        return JSONResponse(layer.status())
 
 
 __all__ = ["add_plan_routes", "parse_request"]

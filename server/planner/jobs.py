@@ -146,6 +146,11 @@ class PlanJobs:
     def list(self) -> list[Job]:
         return list(self._jobs.values())
 
+    def plan_file(self, jid: str | None = None) -> tuple[str, Path] | None:
+        """Job `jid`'s plan.json (None: the latest job's), with its id; None: no such job."""
+        job = self._jobs.get(jid) if jid is not None else next(reversed(self._jobs.values()), None)
+        return None if job is None else (job.id, job.out / PLAN_JSON)
+
     def cancel(self, jid: str) -> Job | None:
         """Stop job `jid` (its partial plan stays); None if there is no such job."""
         job = self._jobs.get(jid)

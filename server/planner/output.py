@@ -17,6 +17,7 @@ from server.planner.state import PlanState
 from sim_core.planning.options import Option, option_scenario
 
 PLAN_SCHEMA = 1
+CANDIDATE_PATHS = 5  # best options whose paths plan.json carries (for the 3-D view)
 
 
 def write_json_atomic(path: Path, doc: dict) -> None:
@@ -40,6 +41,32 @@ def recommendation(rows: list[dict], status: str) -> dict | None:
         return None
     top = rows[0]
     return {"option": top["option"], "median_m": top["median_m"], "scenario_file": RECOMMENDED}
+
+
+def candidates(p: PlanState, rows: list[dict], n: int = CANDIDATE_PATHS) -> list[dict]:
+    """The paths of the best `n` ranked options that have a finished run, best first: the
+    option's reference path and the true path of its median run (`PlanState.median_run_of`),
+    points in {I} (x north, y east, z down; m), thinned as the run records keep them."""
+    out = []
+    for r in rows:
+        if len(out) >= n:
+            break
+        run = p.median_run_of(r)
+        if run is None:
+            continue
+        out.append(
+            {
+                "rank": r["rank"],
+                "option": r["option"],
+                "stage": r["stage"],
+                "median_m": r.get("median_m"),
+                "seed": run["seed"],
+                "score_m": run["score_m"],
+                "ref_path_i": run["ref_path_i"],
+                "true_path_i": run["true_path_i"],
+            }
+        )
+    return out
 
 
 def plan_document(p: PlanState) -> dict:
@@ -78,6 +105,7 @@ def plan_document(p: PlanState) -> dict:
         "ranking": rows,
         "recommended": recommended,
         "runs": runs,
+        "candidates": candidates(p, rows),
         "files": {
             "csv": PLAN_CSV,
             "distributions": DISTRIBUTIONS_PNG,

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from server.planner.files import DISTRIBUTIONS_PNG, PATHS_PNG  # noqa: E402
-from server.planner.state import PlanState  # noqa: E402
+from server.planner.state import PlanState, median_run  # noqa: E402
 from sim_core.planning.options import Option  # noqa: E402
 
 BEST_PATHS = 3
@@ -55,14 +55,6 @@ def plot_distributions(p: PlanState, rows: list[dict]) -> None:
     plt.close(fig)
 
 
-def _median_run(recs: list[dict]) -> dict | None:
-    ok = [r for r in recs if r["finished"] and r["score_m"] is not None and r["true_path_i"]]
-    if not ok:
-        return None
-    ok.sort(key=lambda r: (r["score_m"], r["seed"]))
-    return ok[(len(ok) - 1) // 2]
-
-
 def plot_paths(p: PlanState, rows: list[dict]) -> None:
     targets = np.asarray(p.settings.base.targets, dtype=float)
     last = targets[-1]
@@ -75,7 +67,7 @@ def plot_paths(p: PlanState, rows: list[dict]) -> None:
     drawn_floors: set[float] = set()
     for i, r in enumerate([r for r in rows if r.get("runs")][:BEST_PATHS]):
         key = r["option"]["key"]
-        run = _median_run(p.runs_of(_option(r)))
+        run = median_run(p.runs_of(_option(r)))
         if run is None:
             continue
         c = f"C{i}"

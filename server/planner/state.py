@@ -39,6 +39,15 @@ class PlanState:
         self.cached += int(cached)
         self.computed += int(not cached)
 
+    def median_run_of(self, row: dict) -> dict | None:
+        """The median run (by summed miss; ties by seed) of a ranking row's option on that row's
+        seeds (all the seeds once confirmed, the screen seeds before): the run a plot or the 3-D
+        view shows for the option. None when no run of it finished."""
+        o = row["option"]
+        option = Option(o["bent_angle_deg"], o["path"], o["controller"])
+        seeds = self.settings.seeds if row["stage"] == "confirmed" else self.settings.screen_seeds
+        return median_run(self.runs_of(option, seeds))
+
     def runs_of(self, option: Option, seeds: tuple[int, ...] | None = None) -> list[dict]:
         """The finished runs of `option` (of `seeds` if given), by seed."""
         recs = [
@@ -77,3 +86,12 @@ class PlanState:
             "floor_m": floor_m,
             "above_floor_m": gap,
         }
+
+
+def median_run(recs: list[dict]) -> dict | None:
+    """The median of the finished runs by summed miss (the lower middle one; ties by seed)."""
+    ok = [r for r in recs if r["finished"] and r["score_m"] is not None and r["true_path_i"]]
+    if not ok:
+        return None
+    ok.sort(key=lambda r: (r["score_m"], r["seed"]))
+    return ok[(len(ok) - 1) // 2]
