@@ -21,12 +21,9 @@ sittings (say so when quoting them: the load may differ between sittings).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -36,11 +33,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from server.planner.executors import LocalPool, RayExecutor  # noqa: E402
+from server.planner.local_ray import RAY_ENV, LocalRayHead  # noqa: E402
 from server.planner.planner import Planner  # noqa: E402
 from server.planner.request import parse_request  # noqa: E402
 from sim_core.config import load_scenario  # noqa: E402
 
-RAY_ENV = {"RAY_AUTH_MODE": "disabled", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
 SWEEPS = ("full", "pool1", "pool2", "ray")
 
 
@@ -156,34 +153,6 @@ def sweep(label: str, slug: str, executor, seeds: int, keep: Path | None, every:
     return {"wall_s": led.wall_s, "runs": led.runs, "workers": executor.workers}
 
 
-def ray_head(port: int) -> subprocess.Popen:
-    env = os.environ | RAY_ENV | {"PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(
-        ["ray", "start", "--head", "--node-ip-address", "127.0.0.1", "--port", str(port),
-         "--num-cpus", "2", "--include-dashboard=false", "--disable-usage-stats", "--block"],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )  # fmt: skip
-    for _ in range(180):
-        try:
-            with socket.create_connection(("127.0.0.1", port), timeout=0.5):
-                time.sleep(2.0)
-                return proc
-        except OSError:
-            time.sleep(0.5)
-    stop_ray_head(proc)
-    raise SystemExit("the Ray head did not start")
-
-
-def stop_ray_head(proc: subprocess.Popen) -> None:
-    """Stop the head started by ray_head and every process of its session (its process group:
-    raylet, GCS, the `ray::` workers)."""
-    proc.terminate()
-    with contextlib.suppress(subprocess.TimeoutExpired):
-        proc.wait(timeout=45)
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(proc.pid, 9)
-
-
 def ratio(a: dict | None, b: dict | None) -> float | None:
     """a's wall time per computed run over b's."""
     if not a or not b or not a["runs"] or not b["runs"]:
@@ -229,15 +198,13 @@ def main() -> None:
     except ModuleNotFoundError:
         print('Ray not installed (pip install "drilltwin[cluster]"): no Ray figures')
         return
-    with socket.socket() as sk:
-        sk.bind(("127.0.0.1", 0))
-        port = sk.getsockname()[1]
-    head = ray_head(port)
+    head = LocalRayHead(cpus=2, env={"PYTHONPATH": str(ROOT)}).start()
     try:
-        ex = RayExecutor(f"127.0.0.1:{port}")
+        ex = RayExecutor(head.address)
         res["ray"] = sweep("scaling, Ray head (2 CPUs)", f"ray-{s}s", ex, s, args.dir, 10)
     finally:
-        stop_ray_head(head)
+        killed = head.stop()  # the head and every process it started (ray:: workers too)
+        print(f"Ray head stopped ({len(killed)} leftover processes killed)", flush=True)
     r = ratio(res.get("ray"), res.get("pool2"))
     if r is not None:
         print(f"Ray against the pool (×2): {r:.2f}× the wall time per run")

@@ -1,5 +1,6 @@
 // Planner page: POST /api/plans, poll GET /api/plans/{id}, show the ranking as rows arrive,
-// "Load into the twin" = GET /api/plans/{id}/scenario?option=KEY then POST /api/actions/scenario.
+// "Load into the twin" = GET /api/plans/{id}/scenario?option=KEY then POST /api/actions/scenario;
+// the 3-D view shows the best options' paths through POST /api/scene/candidates.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -143,11 +144,37 @@ function render(job) {
   }
 }
 
+async function showIn3d() {
+  if (!planId) return;
+  const body = { show: $("show-3d").checked, plan_id: planId, top: Number($("show-3d-top").value) };
+  try {
+    await api("POST", "/api/scene/candidates", body);
+    setTimeout(shownIn3d, 1200); // the 3-D view draws at its next refresh (twice a second)
+  } catch (e) {
+    $("error").textContent = e.message;
+    $("show-3d").checked = !body.show;
+  }
+}
+
+async function shownIn3d() {
+  try {
+    const st = await api("GET", "/api/scene/candidates");
+    const el = $("shown-3d");
+    el.dataset.drawn = st.drawn.map((d) => d.option).join(" ");
+    el.textContent = st.drawn.length
+      ? "shown: " + st.drawn.map((d) => `#${d.rank} ${d.option}`).join(", ")
+      : (st.show ? st.note : "");
+  } catch (e) {
+    /* no 3-D view on this server: the control is hidden at start */
+  }
+}
+
 async function poll() {
   if (!planId) return;
   try {
     const job = await api("GET", `/api/plans/${planId}`);
     render(job);
+    if ($("show-3d").checked) shownIn3d();
     if (job.status !== "running") {
       clearInterval(timer);
       timer = null;
@@ -188,6 +215,7 @@ async function start(ev) {
     $("ranking").querySelector("tbody").replaceChildren();
     $("recommended").textContent = "";
     $("fig-dist").hidden = $("fig-paths").hidden = true;
+    $("show-3d").disabled = false; // the 3-D view follows the new plan (cleared until it has runs)
     timer = setInterval(poll, 1000);
     poll();
   } catch (e) {
@@ -210,7 +238,12 @@ async function load(option) {
   try {
     const got = await api("GET", `/api/plans/${planId}/scenario?option=${encodeURIComponent(option)}`);
     const r = await api("POST", "/api/actions/scenario", { scenario: got.scenario });
-    $("loaded").textContent = `Loaded ${option} into the twin: ${r.message || "ok"} — see the rig floor.`;
+    let said = r.message || "ok";
+    if (r.status && r.status.state === "idle") { // the twin was idle: start the plan's run now
+      const s = await api("POST", "/api/actions/start", {});
+      said = `${said}; ${s.message || "started"}`;
+    }
+    $("loaded").textContent = `Loaded ${option} into the twin: ${said} — see the rig floor.`;
     $("loaded").dataset.option = option;
   } catch (e) {
     $("error").textContent = e.message;
@@ -226,6 +259,14 @@ async function init() {
   checkboxes($("paths"), PATHS, ["spline", "nmpc"]);
   checkboxes($("controllers"), CONTROLLERS.filter((c) => info.available.controllers.includes(c)), ["pid"]);
   $("plan-form").addEventListener("submit", start);
+  $("show-3d").addEventListener("change", showIn3d);
+  $("show-3d-top").addEventListener("change", () => { if ($("show-3d").checked) showIn3d(); });
+  const h = await api("GET", "/api/health");
+  if (h.viser_port) {
+    $("link-3d").href = `${location.protocol}//${location.hostname}:${h.viser_port}/`;
+  } else {
+    $("show-3d").closest(".row").hidden = true; // this server has no 3-D view
+  }
   $("cancel").addEventListener("click", cancel);
 }
 

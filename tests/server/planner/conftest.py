@@ -3,18 +3,13 @@ the Ray tests), and a local Ray head on 127.0.0.1 with 2 CPUs (skipped when Ray 
 
 from __future__ import annotations
 
-import os
-import shutil
-import socket
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from server.planner.cache import RunCache
 from server.planner.executors import LocalPool
+from server.planner.local_ray import LocalRayHead
 from server.planner.planner import Planner
 from server.planner.request import parse_request
 
@@ -36,9 +31,6 @@ HARD_REQUEST = {
     "top_k": 2,
 }
 
-#: Ray without token authentication, on the loopback only (a test cluster of this machine).
-RAY_ENV = {"RAY_AUTH_MODE": "disabled", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
-
 
 def run_plan(request: dict, out: Path, executor=None, cache: RunCache | None = None) -> tuple:
     """Plan `request` into `out`; returns (plan dict, planner)."""
@@ -59,47 +51,21 @@ def hard_plan(tmp_path_factory):
     return doc, planner, out
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="session")
 def ray_head():
-    """`ray start --head` on 127.0.0.1 with 2 CPUs; yields its address; stopped afterwards."""
+    """A private Ray head on 127.0.0.1 with 2 CPUs (`LocalRayHead`); yields its address. Stopped
+    afterwards with every process it started (the `ray::` workers too)."""
     pytest.importorskip("ray", reason='needs Ray: pip install "drilltwin[cluster]"')
-    ray_bin = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
-    if not Path(ray_bin).exists():
-        pytest.skip("Ray is installed but its `ray` command is not on PATH")
-    port = _free_port()
-    env = os.environ | RAY_ENV | {"PYTHONPATH": str(ROOT)}
-    log = open(os.devnull, "wb")  # noqa: SIM115 (closed in teardown)
-    proc = subprocess.Popen(
-        [ray_bin, "start", "--head", "--node-ip-address", "127.0.0.1", "--port", str(port),
-         "--num-cpus", "2", "--include-dashboard=false", "--disable-usage-stats", "--block"],
-        env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-    )  # fmt: skip
-    address = f"127.0.0.1:{port}"
+    head = LocalRayHead(cpus=2, env={"PYTHONPATH": str(ROOT)})
     try:
-        t0 = time.monotonic()
-        while True:  # the GCS listens once the head is up
-            if proc.poll() is not None:
-                pytest.skip(f"the Ray head did not start (exit {proc.returncode})")
-            try:
-                with socket.create_connection(("127.0.0.1", port), timeout=0.5):
-                    break
-            except OSError:
-                if time.monotonic() - t0 > 90:
-                    raise AssertionError("the Ray head did not come up in 90 s") from None
-                time.sleep(0.5)
-        time.sleep(2.0)  # the raylet registers after the GCS
-        yield address
+        head.start()
+    except FileNotFoundError as exc:
+        pytest.skip(f"Ray is installed but {exc}")
+    except RuntimeError as exc:
+        if "did not start" in str(exc):  # the head exited at once (no Ray on this platform)
+            pytest.skip(str(exc))
+        raise
+    try:
+        yield head.address
     finally:
-        proc.terminate()  # the head drains and stops its raylet and workers
-        try:
-            proc.wait(timeout=45)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, 9)
-            proc.wait()
-        log.close()
+        head.stop()

@@ -11,7 +11,8 @@ import sys
 import pytest
 
 from server.planner.executors import RAY_INSTALL_HINT, PlanError, make_executor
-from tests.server.planner.conftest import HARD_REQUEST, RAY_ENV, ROOT
+from server.planner.local_ray import RAY_ENV
+from tests.server.planner.conftest import HARD_REQUEST, ROOT
 
 RESULT_FIELDS = (
     "score_m",
