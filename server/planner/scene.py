@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from server.planner.output import CANDIDATE_PATHS
+from server.scene_nodes import remove_all, segments
 
 if TYPE_CHECKING:
     import viser
@@ -49,14 +50,9 @@ class Wanted:
     top: int = 3  # how many of the best options (1 to CANDIDATE_PATHS)
 
 
-def _segments(points: np.ndarray) -> np.ndarray:
-    p = np.asarray(points, dtype=np.float32)
-    return np.stack([p[:-1], p[1:]], axis=1)
-
-
 def dashed(points: np.ndarray) -> np.ndarray:
     """Every other segment of a polyline (a dashed line from line segments), shape (n, 2, 3)."""
-    return _segments(points)[::2]
+    return segments(points)[::2]
 
 
 def label_point(points: np.ndarray, rank: int) -> np.ndarray:
@@ -179,8 +175,7 @@ class CandidatePaths:
         return True
 
     def clear(self) -> None:
-        for h in reversed(self.nodes):
-            h.remove()
+        remove_all(self.nodes)
         self.nodes, self.drawn = [], []
 
     def _draw(self, i: int, c: dict) -> None:
@@ -198,7 +193,7 @@ class CandidatePaths:
             )
         if len(run) >= 2:
             sc.add_line_segments(
-                f"{base}/run", _segments(run), color, thickness=2.5, thickness_units="screen"
+                f"{base}/run", segments(run), color, thickness=2.5, thickness_units="screen"
             )
         where = ref if len(ref) else run
         if len(where):
