@@ -111,6 +111,7 @@ def sweep(label: str, slug: str, executor, seeds: int, keep: Path | None, every:
     led.sittings += 1
     led.loads.append(round(os.getloadavg()[0], 2))
     base_wall = led.wall_s
+    done_before = led.runs + led.floors
     t0 = time.perf_counter()
     last_print = [led.runs]
 
@@ -141,8 +142,12 @@ def sweep(label: str, slug: str, executor, seeds: int, keep: Path | None, every:
         executor.close()
         if tmp is not None:
             tmp.cleanup()
-    led.wall_s = base_wall + time.perf_counter() - t0
-    led.loads.append(round(os.getloadavg()[0], 2))
+    if led.runs + led.floors > done_before:  # this sitting computed something: its time counts
+        led.wall_s = base_wall + time.perf_counter() - t0
+        led.loads.append(round(os.getloadavg()[0], 2))
+    else:
+        led.sittings -= 1
+        led.loads.pop()
     led.save()
     per_run = statistics.median(r["wall_time_s"] for r in doc["runs"])
     best = doc["recommended"]["option"]["key"] if doc["recommended"] else None
