@@ -18,6 +18,17 @@ def _load(name: str):
     return load_scenario(SCENARIOS / f"{name}.yaml")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_loop_kernels():
+    """Compile the loop's numba kernels (or load them from numba's on-disk cache) once, before
+    any test times a twin's build: the first compile of the EKF step takes ~20 s."""
+    from sim_core.config import scenario_from_dict
+    from sim_core.twin import Twin
+
+    tw = Twin(scenario_from_dict({"targets": [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5]]}))
+    tw.step()
+
+
 @pytest.fixture
 def scenario():
     """scenario('s1-simple') → the validated Scenario of scenarios/s1-simple.yaml."""
