@@ -8,7 +8,9 @@ For each setting, one full S3 noisy run (NMPC path, the scenario `s3-noisy-nmpc-
 solve time median and p95 over the run's solves, both wall-clock (what the loop waits) and CPU
 time of the solving thread (what a busy shared machine inflates less), the fallback count, the
 run's real-time factor (the whole loop: plant, EKF, supervisor, tracker and controller; headless
-as the planner's sweeps run, `--frames` for a run with every Frame) and the score. The NMPC rows
+as the planner's sweeps run, `--frames` for a run with every Frame) in wall-clock time and in
+the run's CPU time (simulated seconds per CPU second: what the load of a shared machine
+inflates less) and the score. The NMPC rows
 are "before" (the SQP's condensed QP by daqp, its data from one CasADi Function in the virtual
 machine: the pure path, `mpc.nmpc_kernel: pure`) and "after" (the same SQP with the shooting and
 the condensing compiled by numba: the compiled path, the default when numba is installed)
@@ -59,7 +61,9 @@ def run(kind: str, mpc: dict, seed: int, headless: bool = True) -> dict:
             wall.append(time.perf_counter() - t0)
 
     tw.directional._solve = timed_solve
+    c0 = time.thread_time()
     res = tw.run(headless=headless)
+    run_cpu = time.thread_time() - c0
     ms = 1e3 * np.array(wall)
     cms = 1e3 * np.array(cpu)
     return {
@@ -69,6 +73,7 @@ def run(kind: str, mpc: dict, seed: int, headless: bool = True) -> dict:
         "cpu_p95_ms": float(np.percentile(cms, 95)),
         "solves": len(ms),
         "kernel": res.summary["controller_kernel"] or "-",
+        "rtf_cpu": res.summary["sim_time_s"] / run_cpu,  # simulated s per CPU s of the run
         **{k: res.summary[k] for k in ("score_actual", "fallbacks", "realtime_factor")},
     }
 
@@ -172,7 +177,7 @@ def main() -> None:
         f"S3 noisy + NMPC path, seed {a.seed}, {'headless' if headless else 'every Frame'}\n"
         f"{'controller':8s} {'N':>3s} {'setting':32s} {'kernel':6s} {'median ms':>9s} "
         f"{'p95 ms':>7s} {'CPU med':>7s} {'CPU p95':>7s} {'fallbacks':>9s} {'RTF':>6s} "
-        f"{'score m':>8s}"
+        f"{'RTF CPU':>7s} {'score m':>8s}"
     )
     results = {}
     for kind, label, mpc in settings:
@@ -182,7 +187,7 @@ def main() -> None:
             f"{kind:8s} {mpc['prediction_horizon']:3d} {label:32s} {r['kernel']:6s} "
             f"{r['median_ms']:9.2f} {r['p95_ms']:7.2f} {r['cpu_median_ms']:7.2f} "
             f"{r['cpu_p95_ms']:7.2f} {r['fallbacks']:9d} {r['realtime_factor']:6.0f} "
-            f"{r['score_actual']:8.4f}",
+            f"{r['rtf_cpu']:7.0f} {r['score_actual']:8.4f}",
             flush=True,
         )
     for n in a.horizons:
@@ -192,7 +197,8 @@ def main() -> None:
             f"N={n}: after/before median solve {f['median_ms'] / b['median_ms']:.2f} "
             f"(CPU {f['cpu_median_ms'] / b['cpu_median_ms']:.2f}), "
             f"p95 {f['p95_ms'] / b['p95_ms']:.2f}, real-time factor "
-            f"{f['realtime_factor'] / b['realtime_factor']:.2f}× (same run)"
+            f"{f['realtime_factor'] / b['realtime_factor']:.2f}× "
+            f"(CPU {f['rtf_cpu'] / b['rtf_cpu']:.2f}×, same run)"
         )
     if a.codegen:
         codegen(a.horizons[0])
