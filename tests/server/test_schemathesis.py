@@ -3,7 +3,7 @@ token it is given): generated requests, valid and invalid, for every operation o
 document, with every check of schemathesis — 0 server errors, 0 schema violations.
 
 Bounded: at least 1,000 requests, each `st` process stopped after 3 minutes. The operations are
-split into groups that run side by side (separate `st` processes, one worker each: schemathesis's
+split into four groups that run side by side (separate `st` processes, one worker each: schemathesis's
 worker threads hit a CPython 3.11 `ast` race in hypothesis, "AST constructor recursion depth
 mismatch"), so the operations that build a new twin (seconds each) do not hold up the rest.
 
@@ -37,11 +37,12 @@ CONFIG = Path(__file__).with_name("schemathesis.toml")
 MIN_REQUESTS = 1000
 MAX_SECONDS = 180.0
 # side-by-side groups (one `st` process each): the operations that build a new twin in two
-# groups of their own, the other actions, and the reads (every operation in none of those)
+# groups of their own, the other actions with the plans, and the reads (every operation in none
+# of those). More groups do not help on two cores: each `st` process spends seconds starting.
 GROUP_PATHS = {
     "rebuilds-a": "^/api/(actions/(reset|targets)|deliverables/report.html)$",
     "rebuilds-b": "^/api/actions/(controller|path-method|scenario)$",
-    "actions": "^/api/(actions/(start|pause|resume|speed|jam|bent-angle)|plans)$",
+    "actions": "^/api/(actions/(start|pause|resume|speed|jam|bent-angle)|plans|scene/candidates)$",
 }
 IN_A_GROUP = "|".join(f"({rx})" for rx in GROUP_PATHS.values())
 GROUPS = {n: ["--include-path-regex", rx] for n, rx in GROUP_PATHS.items()}
