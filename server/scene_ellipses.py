@@ -22,6 +22,7 @@ import viser
 from server.scene_nodes import remove_all, segments
 from sim_core.record import RunInfo
 from sim_core.survey_mode import SurveyLog
+from sim_core.telemetry import sym3_matrix
 
 ELLIPSE_CHI2_95 = -2.0 * math.log(0.05)  # χ²(2 dof) at 95 %: 5.99
 ELLIPSE_POINTS = 48
@@ -56,8 +57,7 @@ def sym3_cov(parts) -> np.ndarray | None:
     v = [float(x) for x in parts]
     if len(v) != 6 or not all(math.isfinite(x) for x in v):
         return None
-    xx, yy, zz, xy, xz, yz = v
-    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    return sym3_matrix(v)
 
 
 def hit_label(probability: float, probability_user: float, radii_m: tuple[float, float]) -> str:

@@ -301,6 +301,8 @@ def target_hit(
     end_tvd_m: float | None = None,
 ) -> TargetHit:
     """`forecast_crossing` of target k and its probabilities for (scoring, user) radii."""
+    from sim_core.telemetry import sym3_parts  # the Frame's module imports this one
+
     c = forecast_crossing(k, p_i, t_i, cov_pt_i, target_i, bha_dls_rad_m, noise, end_tvd_m)
     cov = c.cov_3d if c.cov_3d is not None else crossing_cov_i(c)
     return TargetHit(
@@ -312,14 +314,7 @@ def target_hit(
         arc_length_m=c.arc_length_m,
         at_depth=at_depth,
         crossing_i=tuple(float(v) for v in c.point_i),
-        crossing_cov_i=(
-            float(cov[0, 0]),
-            float(cov[1, 1]),
-            float(cov[2, 2]),
-            float(cov[0, 1]),
-            float(cov[0, 2]),
-            float(cov[1, 2]),
-        ),
+        crossing_cov_i=tuple(float(v) for v in sym3_parts(cov)),
     )
 
 

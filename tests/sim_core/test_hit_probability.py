@@ -14,7 +14,9 @@ from sim_core.hit_probability import (
     plane_basis,
     probability_within,
     reliability_table,
+    target_hit,
 )
+from sim_core.telemetry import sym3_matrix
 
 
 @pytest.mark.parametrize("sigma", [1e-4, 2e-3, 0.05])
@@ -127,3 +129,25 @@ def test_a_target_beyond_the_wells_end_is_missed_by_the_end_point():
     # a well that goes on passes it at 4 mm
     on = forecast_crossing(0, np.zeros(3), t, cov, target, 0.0, ProcessNoise(), end_tvd_m=0.4)
     assert on.miss_m == pytest.approx(0.004, rel=1e-6)
+
+
+def test_target_hit_carries_the_crossing_and_its_covariance_in_the_target_plane():
+    p = np.zeros(3)
+    t = np.array([0.6, 0.0, 0.8])  # an inclined hole, target off to the side
+    target = np.array([0.25, 0.03, 0.35])
+    cov = np.zeros((6, 6))
+    cov[0:3, 0:3] = np.diag([1e-6, 2e-6, 3e-6])
+    cov[3:6, 3:6] = np.diag([1e-4, 4e-4, 2e-4])
+    noise = ProcessNoise(w_pos_m2_s=1e-8, w_angle_rad2_s=1e-8, rop_m_s=1e-3)
+    c = forecast_crossing(0, p, t, cov, target, 0.75, noise)
+    h = target_hit(0, p, t, cov, target, 0.75, noise, (0.019, 0.01))
+    np.testing.assert_allclose(h.crossing_i, c.point_i)
+    m = sym3_matrix(h.crossing_cov_i)
+    n = c.normal_i / np.linalg.norm(c.normal_i)
+    assert abs(float(n @ m @ n)) < 1e-12 * np.trace(m)  # nothing along the hole
+    assert math.sqrt(np.trace(m)) == pytest.approx(h.sigma_m, rel=1e-9)
+    np.testing.assert_allclose(
+        sorted(np.linalg.eigvalsh(m))[1:], sorted(np.linalg.eigvalsh(c.cov_2d))
+    )
+    d = h.as_dict()
+    assert d["crossing_i"] == list(h.crossing_i) and len(d["crossing_cov_i"]) == 6
