@@ -35,6 +35,8 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 from scipy.stats import qmc
 
+from sim_core.sym3 import sym3_parts
+
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(96)
 _SIGMA_FLOOR = 1e-9  # m
 # standard normal points in 3-D for the ball probability: scrambled Sobol (fixed seed)
@@ -301,8 +303,6 @@ def target_hit(
     end_tvd_m: float | None = None,
 ) -> TargetHit:
     """`forecast_crossing` of target k and its probabilities for (scoring, user) radii."""
-    from sim_core.telemetry import sym3_parts  # the Frame's module imports this one
-
     c = forecast_crossing(k, p_i, t_i, cov_pt_i, target_i, bha_dls_rad_m, noise, end_tvd_m)
     cov = c.cov_3d if c.cov_3d is not None else crossing_cov_i(c)
     return TargetHit(

@@ -28,21 +28,10 @@ from sim_core.hit_probability import TargetHit
 from sim_core.sensors import Measurement
 from sim_core.supervisor import Transition
 from sim_core.survey_mode import SurveyRecord
+from sim_core.sym3 import SYM3, sym3_matrix, sym3_parts  # noqa: F401 (re-exported)
 
 XYZ = ("x", "y", "z")
 EULER = ("phi", "theta", "psi")
-SYM3 = ("xx", "yy", "zz", "xy", "xz", "yz")  # a symmetric 3×3 matrix by its six entries
-
-
-def sym3_parts(m: np.ndarray) -> np.ndarray:
-    """(xx, yy, zz, xy, xz, yz) of a symmetric 3×3 matrix."""
-    return np.array([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]], dtype=float)
-
-
-def sym3_matrix(v: np.ndarray) -> np.ndarray:
-    """The symmetric 3×3 matrix of its (xx, yy, zz, xy, xz, yz) entries."""
-    xx, yy, zz, xy, xz, yz = (float(a) for a in v)
-    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 
 
 def doc(text: str, *, default: Any = dataclasses.MISSING, parts: tuple[str, ...] | None = None):

@@ -1,0 +1,18 @@
+"""A symmetric 3×3 matrix (a covariance) by its six entries, as the Frame and the wire carry it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+SYM3 = ("xx", "yy", "zz", "xy", "xz", "yz")  # a symmetric 3×3 matrix by its six entries
+
+
+def sym3_parts(m: np.ndarray) -> np.ndarray:
+    """(xx, yy, zz, xy, xz, yz) of a symmetric 3×3 matrix."""
+    return np.array([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]], dtype=float)
+
+
+def sym3_matrix(v: np.ndarray) -> np.ndarray:
+    """The symmetric 3×3 matrix of its (xx, yy, zz, xy, xz, yz) entries."""
+    xx, yy, zz, xy, xz, yz = (float(a) for a in v)
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
