@@ -47,13 +47,26 @@ from sim_core.telemetry import Frame, TargetPassed, TruthRecord, sym3_parts
 class Twin:
     """One drilling operation: the simulated rig (or another source) and the twin that runs it."""
 
-    def __init__(self, scenario: Scenario, source: Source | None = None, seed: int | None = None):
+    def __init__(
+        self,
+        scenario: Scenario,
+        source: Source | None = None,
+        seed: int | None = None,
+        *,
+        checkpoint: Callable[[], None] | None = None,
+    ):
+        """`checkpoint()` is called between the build's slow stages (the reference path, the
+        simulated rig, the controllers): a caller that no longer wants this twin raises from it
+        to abandon the build there."""
+        check = checkpoint or (lambda: None)
         self.sc = scenario
         self.seed = scenario.seed if seed is None else seed
         path, params = build_reference(scenario, ModelParams.from_scenario(scenario))
+        check()
         self.store = ParamStore(params)
         self.targets_i = np.asarray(scenario.targets, dtype=float)
         self.source: Source = source or SimulatedRig(scenario, self.store)
+        check()
         plant = getattr(self.source, "plant", None)
         self.info = RunInfo(
             scenario=scenario,
@@ -70,6 +83,7 @@ class Twin:
         self.estimator = EKFEstimator(
             scenario.estimator, self.store, scenario.dt_s, op.on_bottom_wob_n, scenario.noise
         )
+        self.info = dataclasses.replace(self.info, estimator_kernel=self.estimator.kernel)
         self.supervisor = Supervisor(
             op,
             final_depth_m=float(self.targets_i[-1, 2]),
@@ -82,7 +96,9 @@ class Twin:
         self.navigation = Navigation(self.store, scenario.estimator.hole_direction)
         self.steering = Steering(scenario, path, self.targets_i)
         self.simple = SimpleOperations(scenario, self.store)
+        check()
         self.directional = make_directional(scenario, self.store, self.simple)
+        check()
         self.info = dataclasses.replace(
             self.info, controller_kernel=getattr(self.directional, "kernel", None)
         )
@@ -147,10 +163,11 @@ class Twin:
         return frame
 
     def _tick(self, headless: bool) -> tuple[Frame | None, Fix]:
-        """One tick; (its Frame, the bit's fix). Headless: no rig-floor guidance refresh, and a
-        Frame only for a tick with events (transitions, a survey booked, targets passed, a
-        fallback) or the last one — None otherwise (the run's scores need only the bit
-        positions of the fix, `RunRecorder.add_positions`)."""
+        """One tick; (its Frame, the bit's fix). Headless (nobody reads the ticks between
+        events): no rig-floor guidance refresh, and a Frame only for a tick with events
+        (transitions, a survey booked, targets passed, a fallback) or the last one — None
+        otherwise (the run's scores need only the bit positions of the fix,
+        `RunRecorder.add_positions`)."""
         m, sup = self.meas, self.supervisor
         truth = self.source.truth()
         est = self.estimator.step(m, update=not self.surveys.holds_imu)
@@ -159,27 +176,21 @@ class Twin:
         want = self.steering.demand(self.t, sup.phase, fix, est, self.rig_floor.next_target)
         mode = sup.step(self.t, m, est, want.orient_error(est))
         out, booked = self._control(mode, m, est, fix, want)
-        frame = None
         if not headless:
             self.rig_floor.update(self.tick, est, fix, self.surveys.log)
-        if (
-            not headless
-            or booked is not None
-            or passed
-            or out.fallback
-            or len(sup.transitions) != self._n_transitions
-        ):
-            frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
         self._fire_events(float((est if truth is None else truth).x[0]))
         self.meas = self.source.step(out.command)
         self.t = self.meas.t_s
         self.tick += 1
-        if self.done:  # the Frame tells how the run stands after its tick
-            if frame is None:  # what it reads is as it was before the source stepped
-                frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
-            frame.terminated, frame.truncated = self.terminated, self.truncated
-        if frame is not None:
-            self.last_frame = frame
+        news = len(sup.transitions) != self._n_transitions  # since the last Frame
+        events = booked is not None or passed or out.fallback or news
+        if headless and not events and not self.done:
+            return None, fix
+        # what the Frame reads is as it was before the source stepped (stepping the source
+        # and the scenario's events change none of it); it tells how the run stands after
+        frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed)
+        frame.terminated, frame.truncated = self.terminated, self.truncated
+        self.last_frame = frame
         return frame, fix
 
     def _control(

@@ -19,7 +19,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from server.outputs.plots import plot_drilling, plot_path
 from sim_core.deliverables import survey_stations
@@ -63,6 +62,8 @@ def _path_plots(result: RunResult, plot_dir: Path | None = None) -> list[str]:
 
 def _survey_plot(rows: list[dict]) -> str:
     md = [r["md_m"] for r in rows]
+    from matplotlib.figure import Figure  # a slow import: only when drawing
+
     fig = Figure(figsize=(14, 3.8))
     axes = fig.subplots(1, 3)
     axes[0].plot(md, [r["inclination_deg"] for r in rows], "o-", ms=3)
@@ -74,7 +75,7 @@ def _survey_plot(rows: list[dict]) -> str:
     for a in axes:
         a.set_xlabel("MD (m)")
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.14, top=0.97, wspace=0.25)
     b64 = _png(fig)
     return _img(b64, "survey: inclination, azimuth and DLS against MD")
 
