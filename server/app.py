@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import io
 import json
 import logging
 import socket
@@ -67,6 +68,7 @@ from sim_core.config import (
 from sim_core.control import available_controllers
 from sim_core.deliverables import survey_csv_text
 from sim_core.planning import PATH_BUILDERS
+from sim_core.record import RunResult
 
 log = logging.getLogger("drilltwin.server")
 FEED_KEEPALIVE_S = 10.0
@@ -149,20 +151,28 @@ def create_app(settings: Settings) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        viser_server = None
+        viser_server = gate = None
         if settings.viser_port is not None:
             import viser  # the 3-D stack: only when the scene is wanted
 
             from server.scene import Scene
+            from server.scene_gate import BROWSER_BLOCKED_PORTS, SceneGate, inner_port
 
-            viser_server = viser.ViserServer(
-                host=settings.host, port=settings.viser_port, verbose=False
-            )
-            got = viser_server.get_port()
+            # Viser on loopback, on a port of its own that browsers do not open; the gate on
+            # the 3-D view's port checks the websocket's Origin and relays (server/scene_gate.py)
+            with contextlib.redirect_stdout(io.StringIO()):  # its banner names the inner port
+                viser_server = viser.ViserServer(host="127.0.0.1", port=inner_port(), verbose=False)
+            if viser_server.get_port() not in BROWSER_BLOCKED_PORTS:
+                log.warning("no browser-blocked port was free: Viser's loopback port is ordinary")
+            gate = SceneGate(settings.host, settings.viser_port, viser_server.get_port(), access)
+            got = gate.start()
             if settings.viser_port not in (0, got):
                 log.warning("viser port %d busy: the 3-D view is on %d", settings.viser_port, got)
-            session.attach_scene(Scene(viser_server, session, access))
+            scene = Scene(viser_server, session, access, plans=plan_jobs.plan_file)
+            app.state.candidates = scene.candidates
+            session.attach_scene(scene)
         app.state.viser = viser_server
+        app.state.viser_port = None if gate is None else gate.port
         session.hub.bind(asyncio.get_running_loop())
         session.start()
         try:
@@ -173,6 +183,8 @@ def create_app(settings: Settings) -> FastAPI:
                 log.warning("the session thread did not stop in time")
             if settings.link is not None:
                 settings.link.stop()
+            if gate is not None:
+                gate.stop()
             if viser_server is not None:
                 viser_server.stop()
             await asyncio.to_thread(plan_jobs.shutdown)
@@ -201,8 +213,7 @@ def create_app(settings: Settings) -> FastAPI:
     app.add_exception_handler(StarletteHTTPException, http_error)
 
     def viser_port() -> int | None:
-        v = getattr(app.state, "viser", None)
-        return None if v is None else v.get_port()
+        return getattr(app.state, "viser_port", None)
 
     # ------------------------------------------------------------------ reads
     @app.get("/api/health", tags=["read"], summary="Liveness: is the session thread stepping?")
@@ -425,7 +436,9 @@ def create_app(settings: Settings) -> FastAPI:
         return await rebuild(f"scenario {sc.name}", scenario=sc)
 
     _add_deliverables(app, session)
-    add_plan_routes(app, plan_jobs)  # /api/plans: plan jobs in worker processes
+    add_plan_routes(
+        app, plan_jobs, lambda: getattr(app.state, "candidates", None)
+    )  # /api/plans: plan jobs in worker processes
     app.state.plan_jobs = plan_jobs
     install_openapi(app, access)  # every refusal the request rules give, documented
 
@@ -461,17 +474,14 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
     """Download endpoints for the deliverables: the definitive survey and the end-of-well report."""
     report_lock = threading.Lock()  # matplotlib figures: one report at a time
 
-    async def snapshot():
-        """The run so far as a RunResult, taken on the session thread (consistent); an
-        ActionResult with 409 while the run has no frames yet (idle: nothing to deliver)."""
-        if not session.frames_since(-1.0, 1)[1]:
-            return ActionResult(
-                False, 409, "deliverables: the run has no frames yet (start it first)"
-            )
+    async def snapshot() -> ActionResult:
+        """The run so far, taken on the session thread (consistent): `data` is (run_id,
+        RunResult); 409 while the run has no frames yet (idle, or a new run just swapped in)."""
         return await session.acall("result", timeout=30.0)
 
-    def filename(ext: str) -> str:
-        return f"{session.sc.name}-run{session.run_id}-{ext}"
+    def filename(result: RunResult, run_id: int, ext: str) -> str:
+        """The snapshot's own name and run (not the session's now: a new run may have begun)."""
+        return f"{result.info.scenario.name}-run{run_id}-{ext}"
 
     @app.get(
         "/api/deliverables/survey.csv",
@@ -484,13 +494,13 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        text = await asyncio.to_thread(survey_csv_text, res.data)
+        run_id, result = res.data
+        text = await asyncio.to_thread(survey_csv_text, result)
+        name = filename(result, run_id, "survey.csv")
         return Response(
             text,
             media_type="text/csv",
-            headers={
-                "Content-Disposition": content_disposition("attachment", filename("survey.csv"))
-            },
+            headers={"Content-Disposition": content_disposition("attachment", name)},
         )
 
     @app.get(
@@ -504,18 +514,18 @@ def _add_deliverables(app: FastAPI, session: Session) -> None:
         res = await snapshot()
         if not res.ok:
             return _reply(session, res)
-        if not res.data.frames:
-            return _reply(session, ActionResult(False, 409, "report: the run has no frames yet"))
+        run_id, result = res.data
 
         def render() -> str:
             with report_lock:
-                return end_of_well_html(res.data)
+                return end_of_well_html(result)
 
         html = await asyncio.to_thread(render)
+        name = filename(result, run_id, "report.html")
         return Response(
             html,
             media_type="text/html",
-            headers={"Content-Disposition": content_disposition("inline", filename("report.html"))},
+            headers={"Content-Disposition": content_disposition("inline", name)},
         )
 
 

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from sim_core.record import RunResult
 from sim_core.supervisor import Mode
@@ -32,6 +31,8 @@ def plot_path(result: RunResult, path: Path | BinaryIO, targets: np.ndarray) -> 
     est = result.est_path_i
     last = targets[-1]
     az = math.atan2(last[1], last[0])
+    from matplotlib.figure import Figure  # a slow import: only when drawing
+
     fig = Figure(figsize=(15, 5.2))
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     for pts, lab, st in (
@@ -78,8 +79,8 @@ def plot_path(result: RunResult, path: Path | BinaryIO, targets: np.ndarray) -> 
     ax3.set_ylabel("TVD (m)")
     ax3.set_title("section view")
     ax3.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.subplots_adjust(wspace=0.4)
+    # fixed margins: a tight layout would draw the figure twice to measure it
+    fig.subplots_adjust(left=0.03, right=0.98, bottom=0.11, top=0.93, wspace=0.4)
     fig.savefig(path, dpi=110)
     return path
 
@@ -91,6 +92,8 @@ def plot_drilling(result: RunResult, path: Path | BinaryIO) -> Path | BinaryIO:
 
     def col(k):
         return np.array([getattr(f, k) for f in frames], dtype=float)
+
+    from matplotlib.figure import Figure  # a slow import: only when drawing
 
     fig = Figure(figsize=(12, 14))
     axes = fig.subplots(6, 1, sharex=True)
@@ -119,7 +122,7 @@ def plot_drilling(result: RunResult, path: Path | BinaryIO) -> Path | BinaryIO:
     axes[5].set_xlabel("time (s)")
     for a in axes:
         a.grid(True, alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.12, right=0.98, bottom=0.04, top=0.99, hspace=0.12)
     fig.savefig(path, dpi=100)
     return path
 

@@ -20,14 +20,20 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
     data, the condensing and the shooting multipliers come from one CasADi Function. It is the
     same QP as the sparse one (the steps agree to ~1e-10); the QP solve is about 10× cheaper
     (measured 27–67 µs against 0.26–0.5 ms), a whole SQP iteration ~1.2–1.5× (the evaluation
-    of the Jacobians, ~0.2–0.4 ms in CasADi's virtual machine, dominates);
+    of the Jacobians, ~0.2–0.4 ms in CasADi's virtual machine, dominates). The QP's data come
+    from one of two paths (`mpc.nmpc_kernel`; the summary's `controller_kernel` says which
+    ran): the compiled one (`nmpc_kernels`: the shooting with its sensitivities and the
+    condensing compiled by numba from the one model, each QP solve certified by its KKT
+    conditions; the default when numba is installed) or the pure one (that one CasADi
+    Function); both compute the same numbers to rounding (tested);
   - "sparse": the multiple-shooting QP as it is, solved by qrqp (the QP data as nonzeros), its
     active set warm-started from the last QP.
   On S3 noisy + NMPC path the SQP (condensed) scored a median of 0.0302 m over seeds 1–10
   (0.0388 m over seeds 1–5; the sparse QP 0.0359 m there, ipopt 0.0307 m at about five times
   the solve time); the real-time iteration (max_iter 1) steered worse (0.044 m median, seeds
-  1–5), max_iter 2 scored 0.0312 m over seeds 1–10; see benchmarks/bench_mpc_speed.py for the
-  measured times;
+  1–5), max_iter 2 scored 0.0312 m over seeds 1–10 (measured with an earlier EKF; with
+  today's, both kernel paths score a median of 0.0257 m over seeds 1–10, each seed within
+  1e-4 m of the other path); see benchmarks/bench_mpc_speed.py for the measured times;
 - "ipopt": the same NLP with ipopt (exact Hessian, MUMPS, ≤ 30 iterations), warm-started —
   the reference.
 """
@@ -64,6 +70,8 @@ _SLACK_REG = 1e-4
 _TOL_DEC = 1e-6  # SQP: stop when the merit's predicted decrease is below this (relative)
 _TOL_VIOL = 1e-8  # … and the shooting and band constraints are met to this (ℓ1)
 _ALPHA_MIN = 1e-3  # smallest line-search step
+_KKT_TOL = 1e-8  # compiled path: a QP solve whose KKT conditions hold to this is certified
+_CERTIFIED = {"success": True, "return_status": "certified"}
 
 
 class NMPC(PredictiveController):
@@ -264,7 +272,17 @@ class NMPC(PredictiveController):
         )
         self._views = self.sqp_data.views
         self.kernel = "numba"
+        self._kern = kern
         self._build_dense_qp()
+        self.sqp_data.bind_qp(self.qp)
+        self._dw = np.zeros(self.nw)
+        qp, nz, nb = self.qp, self.nz, 2 * self.n
+        kkt = (
+            qp.arg("h").reshape(nz, nz), qp.arg("g"), qp.arg("a").reshape(nz, nb),
+            qp.out("x"), qp.out("lam_a"), qp.out("lam_x"),
+            qp.arg("lba"), qp.arg("uba"), qp.arg("lbx"), qp.arg("ubx"), _KKT_TOL,
+        )  # fmt: skip
+        self._certify = lambda: kern.qp_optimal(*kkt)
 
     def _build_dense_qp(self) -> None:
         """The condensed QP's solver (dense: NU·c + N unknowns, the 2·N band rows)."""
@@ -278,6 +296,11 @@ class NMPC(PredictiveController):
                 _dense_qp_opts(solver),
             )
         )
+
+    def _certify(self) -> bool:
+        """Whether the last QP solve is certified optimal without the solver's statistics
+        (the compiled path checks its KKT conditions; the pure path asks the solver)."""
+        return False
 
     def _reset_solver(self) -> None:
         self.w = None
@@ -317,7 +340,12 @@ class NMPC(PredictiveController):
         self.sqp_data.arg("theta")[:] = th
         md.arg("p")[:] = p
         md.arg("theta")[:] = th
-        qp_step = self._qp_step_sparse if self.cfg.nmpc_qp == "sparse" else self._qp_step_condensed
+        if self.kernel == "numba":
+            qp_step, violation = self._qp_step_compiled, self._kern.violation
+        elif self.cfg.nmpc_qp == "sparse":
+            qp_step, violation = self._qp_step_sparse, _violation
+        else:
+            qp_step, violation = self._qp_step_condensed, _violation
         lbg, ubg = self.lbg, self.ubg
         mu = 0.0
         status, iters = "max_iter", 0
@@ -327,7 +355,7 @@ class NMPC(PredictiveController):
             if isinstance(step, str):
                 return SolveResult(False, np.zeros(NU), f"qp:{step}", iters)
             dw, grad, gv, f0, lam_max = step
-            viol0 = _violation(gv, lbg, ubg)
+            viol0 = violation(gv, lbg, ubg)
             mu = max(mu, 1.1 * lam_max)
             dec = float(grad @ dw) - mu * viol0  # directional derivative of the merit
             if -dec <= _TOL_DEC * (1.0 + abs(f0)) and viol0 <= _TOL_VIOL:
@@ -339,7 +367,7 @@ class NMPC(PredictiveController):
                 wt = w + alpha * dw
                 md.arg("w")[:] = wt
                 ft, gt = md()
-                phit = float(ft[0]) + mu * _violation(gt, lbg, ubg)
+                phit = float(ft[0]) + mu * violation(gt, lbg, ubg)
                 if phit <= phi0 + 1e-4 * alpha * dec or alpha < _ALPHA_MIN:
                     break
                 alpha *= 0.5
@@ -351,7 +379,7 @@ class NMPC(PredictiveController):
         returns its stats."""
         qp = self.qp
         qp()
-        st = qp.stats()
+        st = _CERTIFIED if self._certify() else qp.stats()
         if not st.get("success", False):
             qp.arg("lam_a0")[:] = 0.0
             qp.arg("lam_x0")[:] = 0.0
@@ -401,6 +429,26 @@ class NMPC(PredictiveController):
         lam_dyn = v["m_z"].dot(dz) + v["m_b"].dot(lam_band) + m0
         lam_max = max(float(np.max(np.abs(lam_dyn))), float(np.max(np.abs(lam_band))))
         return dw, grad, gv, float(fv[0]), lam_max
+
+    def _qp_step_compiled(self, w: np.ndarray):
+        """`_qp_step_condensed` through the compiled kernels: the QP's data written into the
+        QP's inputs, the step and the multipliers recovered in one kernel call."""
+        sd, qp, nd, iu, kern = self.sqp_data, self.qp, self.n_dyn, self.iu, self._kern
+        sd.arg("w")[:] = w
+        outs = sd()
+        v = self._views
+        kern.qp_bounds(
+            outs[3], self.lbg[nd:], self.ubg[nd:], w[iu:], self.lbw[iu:], self.ubw[iu:],
+            qp.arg("lba"), qp.arg("uba"), qp.arg("lbx"), qp.arg("ubx"),
+        )  # fmt: skip
+        st = self._solve_qp()
+        if not st.get("success", False):
+            return str(st.get("return_status", ""))
+        dw = self._dw
+        lam_max = kern.recover(
+            v["tx"], outs[5], v["m_z"], v["m_b"], outs[11], qp.out("x"), qp.out("lam_a"), dw
+        )
+        return dw.copy(), outs[6], outs[7], float(outs[8][0]), lam_max
 
     def _solve(self, data: StepData) -> SolveResult:
         p = data.vector()
