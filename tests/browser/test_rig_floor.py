@@ -138,7 +138,7 @@ def test_shadow_residuals_are_plotted(browser_ctx, live):
     )
     rows = [_text(page, f"#shadow-body tr[data-signal='{k}']") for k in ("wob", "inc", "depth")]
     assert "/ 15.0 N" in rows[0] and "/ 1.50 °" in rows[1] and "cm" in rows[2], rows
-    assert "from commands" in _text(page, "#shadow-inputs")  # the simulated rig follows them
+    assert "from commands" in _text(page, "#shadow-inputs").lower()  # the sim follows them
     assert not page.query_selector_all("#shadow-body tr.bad")  # a healthy run: no alarm
     assert not errors, errors
     page.close()
