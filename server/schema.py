@@ -26,6 +26,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from server.recording.store import RecorderStatus
 from server.riglink.jsonlines import measurement_schema
 from server.riglink.status import LinkStatus
 from sim_core.config import (
@@ -262,6 +263,9 @@ class RunStatus(BaseModel):
     )
     mirror: LinkStatus | None = Field(None, description="the rig link's status (mirror mode)")
     recording: str | None = Field(None, description="the SQLite file this run is recorded to")
+    recorder: RecorderStatus | None = Field(
+        None, description="how the recording keeps up (counts, backlog, lag, records dropped)"
+    )
 
 
 class LiveState(BaseModel):

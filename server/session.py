@@ -21,7 +21,9 @@ scenario's injected events are off, jam, bent-angle changes and speed are refuse
 reason; targets, controller, path and scenario changes start a new run on the same rig.
 
 Recording (`record_dir=`): each run goes to its own SQLite file (`server.recording`) as its Frames
-arrive, with every sample the rig link accepted.
+arrive, with every sample the rig link accepted. The recorder writes on its own thread; while it
+is more than `store.BEHIND_S` behind, the session steps no further ticks (the run goes slower,
+`status.recorder` and the `recording_behind` alarm say so), so nothing is lost to a slow disk.
 
 The live feed: after each iteration that changed anything, the whole current state (LiveState)
 is serialised once and handed to the FeedHub, which copies it into every subscriber's bounded
@@ -410,10 +412,13 @@ class Session:
         twin = self.twin
         dt = twin.info.dt_s
         out: list[Frame] = []
+        recorder = self.recorder
         try:
             while self._debt >= dt and not twin.done:
                 if out and time.perf_counter() > deadline:
                     break
+                if recorder is not None and recorder.behind():
+                    break  # the recording first: see the module docstring
                 out.append(twin.step())
                 self._debt -= dt
         except Exception as exc:  # a bug in the core must not take the service down
@@ -674,6 +679,7 @@ class Session:
             "source": info.source,
             "mirror": None if self.link is None else self.link.status().as_dict(),
             "recording": None if self.recorder is None else str(self.recorder.path),
+            "recorder": None if self.recorder is None else self.recorder.status().as_dict(),
         }
 
     def _publish(self) -> None:
@@ -697,6 +703,10 @@ class Session:
             from server.riglink.status import LinkStatus
 
             alarm_list = mirror_alarms(LinkStatus(**status["mirror"])) + alarm_list
+        if self.recorder is not None:
+            from server.recording.store import RecorderStatus, recording_alarms
+
+            alarm_list = recording_alarms(RecorderStatus(**status["recorder"])) + alarm_list
         state = {
             "schema_version": SCHEMA_VERSION,
             "seq": self.seq + 1,

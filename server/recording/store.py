@@ -3,16 +3,25 @@
 Schema (version `SCHEMA_VERSION`, in `meta`):
 
     meta(key TEXT PRIMARY KEY, value TEXT)  -- schema_version, created_utc_s, run (JSON), info
-    frames(seq INTEGER PRIMARY KEY, t_s REAL, utc_s REAL, wall_utc_s REAL, data TEXT)
-    samples(seq INTEGER PRIMARY KEY, source TEXT, t_s REAL, utc_s REAL, wall_utc_s REAL, data TEXT)
+    classes(id INTEGER PRIMARY KEY, ref TEXT, fields TEXT)  -- the rows' class table (v2)
+    frames(seq INTEGER PRIMARY KEY, t_s REAL, utc_s REAL, wall_utc_s REAL, data BLOB)
+    samples(seq INTEGER PRIMARY KEY, source TEXT, t_s REAL, utc_s REAL, wall_utc_s REAL, data BLOB)
 
-`info` is the run's RunInfo (scenario, seed, targets, reference path, BHA, source) and `data`
-each record, both as exact JSON (`codec.dumps`); `t_s` the twin's time, `utc_s` the run's clock
-(the rig's for a connected rig, the start of the run plus t_s in simulation), `wall_utc_s` when
-it was written. The file is in WAL mode; the `Recorder` writes on its own thread and commits at
-least every `commit_every_s` (0.25 s), so a process killed with SIGKILL loses at most that much
-(a committed WAL transaction is in the OS's hands the moment it commits). The caller's
-`frame()`/`sample()` only put the record on a queue: recording never holds up the loop.
+`info` is the run's RunInfo (scenario, seed, targets, reference path, BHA, source) as exact JSON
+(`codec.dumps`); `data` each record as a compact MessagePack row (`rows`; version 1 files hold
+`codec` JSON there and still open); `t_s` the twin's time, `utc_s` the run's clock (the rig's
+for a connected rig, the start of the run plus t_s in simulation), `wall_utc_s` when it was
+written.
+
+Writing: the caller's `frame()`/`sample()` only put the record on a bounded queue and never
+block. The `Recorder`'s own thread takes what is queued, encodes it and inserts it in one
+transaction (executemany) at least every `commit_every_s` (0.25 s) of wall time; the file is in
+WAL mode, and a committed WAL transaction is in the OS's hands the moment it commits, so a
+process killed with SIGKILL loses what was queued in the last ~0.3 s. `status()` says how far
+behind the writer is (`lag_s`: the age of the oldest record not yet committed); a session
+stops stepping ahead of a writer more than `BEHIND_S` behind (the run goes slower and says so),
+and a record that finds the queue full is counted in `dropped` and raised as an alarm
+(`alarms`), never lost silently.
 """
 
 from __future__ import annotations
@@ -23,24 +32,50 @@ import sqlite3
 import threading
 import time
 from collections.abc import Iterator
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from server.recording.codec import dumps, loads
+from server.recording.rows import RowDecoder, RowEncoder
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+BEHIND_S = 0.6  # a writer this far behind holds the session back (see the module docstring)
+MAX_QUEUED = 20_000  # records queued at most (~10 s of a ×200 run)
+MAX_BATCH = 1_000  # records in one transaction at most (~0.2 s of encoding)
 _DDL = (
     "CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)",
+    "CREATE TABLE IF NOT EXISTS classes(id INTEGER PRIMARY KEY, ref TEXT NOT NULL, fields TEXT)",
     "CREATE TABLE IF NOT EXISTS frames(seq INTEGER PRIMARY KEY, t_s REAL NOT NULL, "
-    "utc_s REAL, wall_utc_s REAL NOT NULL, data TEXT NOT NULL)",
+    "utc_s REAL, wall_utc_s REAL NOT NULL, data BLOB NOT NULL)",
     "CREATE TABLE IF NOT EXISTS samples(seq INTEGER PRIMARY KEY, source TEXT NOT NULL, "
-    "t_s REAL NOT NULL, utc_s REAL, wall_utc_s REAL NOT NULL, data TEXT NOT NULL)",
+    "t_s REAL NOT NULL, utc_s REAL, wall_utc_s REAL NOT NULL, data BLOB NOT NULL)",
     "CREATE INDEX IF NOT EXISTS frames_t ON frames(t_s)",
 )
 
 
 class RecordingError(RuntimeError):
     """Not a recording, a newer schema, or a file that cannot be opened."""
+
+
+@dataclass(frozen=True)
+class RecorderStatus:
+    """How the recording keeps up: counts written, the backlog and its age, losses, failure."""
+
+    path: str
+    frames: int  # Frames committed
+    samples: int  # samples committed
+    backlog: int  # records queued or being written, not yet committed
+    lag_s: float  # age of the oldest record not yet committed, s (0 when none)
+    dropped: int  # records not recorded: the queue was full
+    error: str | None  # the writer stopped (a full disk, …)
+
+    @property
+    def behind(self) -> bool:
+        return self.error is None and self.lag_s > BEHIND_S
+
+    def as_dict(self) -> dict:
+        return asdict(self)
 
 
 class Recorder:
@@ -54,14 +89,18 @@ class Recorder:
         info: Any = None,
         start_utc_s: float | None = None,
         commit_every_s: float = 0.25,
+        max_queued: int = MAX_QUEUED,
     ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.start_utc_s = time.time() if start_utc_s is None else start_utc_s
         self.commit_every_s = commit_every_s
-        self.q: queue.SimpleQueue = queue.SimpleQueue()
+        self.q: queue.Queue = queue.Queue(max_queued)
         self.written = {"frames": 0, "samples": 0}
+        self.dropped = 0
         self.error: str | None = None
+        self._in_flight: tuple[int, float] | None = None  # (records, oldest queued at)
+        self._encoder = RowEncoder()
         con = self._connect()
         with con:
             for ddl in _DDL:
@@ -89,21 +128,63 @@ class Recorder:
     def frame(self, frame: Any, utc_s: float | None = None) -> None:
         """Queue a Frame (never blocks)."""
         t = float(frame.t_s)
-        self.q.put(("frames", None, t, self.start_utc_s + t if utc_s is None else utc_s, frame))
+        self._put(("frames", None, t, self.start_utc_s + t if utc_s is None else utc_s, frame))
 
     def sample(self, m: Any, source: str = "rig") -> None:
         """Queue a received sample (a Measurement; a rig's carries `utc_s`)."""
         utc = getattr(m, "utc_s", None)
-        self.q.put(("samples", source, float(m.t_s), utc, m))
+        self._put(("samples", source, float(m.t_s), utc, m))
 
     def set_meta(self, key: str, value: Any) -> None:
         """Queue a run-information entry (JSON), e.g. the summary at the end."""
-        self.q.put(("meta", key, 0.0, None, value))
+        self._put(("meta", key, 0.0, None, value))
+
+    def _put(self, item: tuple) -> None:
+        if self.error is not None:  # the writer stopped: nothing more is recorded (alarmed)
+            self.dropped += 1
+            return
+        try:
+            self.q.put_nowait((*item, time.monotonic()))
+        except queue.Full:
+            self.dropped += 1
+
+    def lag_s(self) -> float:
+        """Age of the oldest record not yet committed, s (0 when none; safe from any thread)."""
+        flight = self._in_flight
+        oldest = flight[1] if flight else None
+        if oldest is None:
+            try:
+                oldest = self.q.queue[0][-1]
+            except IndexError:  # nothing queued (or taken meanwhile)
+                return 0.0
+        return max(0.0, time.monotonic() - oldest)
+
+    def behind(self) -> bool:
+        """More than BEHIND_S behind: whoever feeds it should wait (not once it has failed)."""
+        return self.error is None and self.lag_s() > BEHIND_S
+
+    def status(self) -> RecorderStatus:
+        """How the writer keeps up (safe from any thread)."""
+        flight = self._in_flight
+        return RecorderStatus(
+            path=str(self.path),
+            frames=self.written["frames"],
+            samples=self.written["samples"],
+            backlog=self.q.qsize() + (flight[0] if flight else 0),
+            lag_s=round(self.lag_s(), 3),
+            dropped=self.dropped,
+            error=self.error,
+        )
 
     def close(self, timeout: float | None = 10.0) -> None:
         """Write what is queued, commit and close."""
         if not self._closed.is_set():
-            self.q.put(None)
+            while self._thread.is_alive():
+                try:
+                    self.q.put(None, timeout=0.1)
+                    break
+                except queue.Full:
+                    continue
             self._thread.join(timeout)
             self._closed.set()
 
@@ -118,47 +199,47 @@ class Recorder:
         con = self._connect()
         try:
             done = False
+            last_commit = time.monotonic()
             while not done:
-                batch, done = self._gather()
+                batch, done = self._gather(last_commit + self.commit_every_s)
                 if batch:
+                    self._in_flight = (len(batch), batch[0][-1])
                     self._write(con, batch)
+                    self._in_flight = None
+                last_commit = time.monotonic()
         except Exception as exc:  # a full disk must not take the loop down: say so
             self.error = f"{type(exc).__name__}: {exc}"
         finally:
+            self._in_flight = None
             con.close()
 
-    def _gather(self) -> tuple[list, bool]:
-        batch = []
-        end = time.monotonic() + self.commit_every_s
-        while True:
-            left = end - time.monotonic()
-            if left <= 0:
-                return batch, False
+    def _gather(self, until: float) -> tuple[list, bool]:
+        """What is queued until `until` (monotonic), at most MAX_BATCH; True at the close."""
+        batch: list = []
+        while len(batch) < MAX_BATCH:
             try:
-                item = self.q.get(timeout=left)
+                item = self.q.get(timeout=max(0.0, until - time.monotonic()))
             except queue.Empty:
                 return batch, False
             if item is None:
-                while True:  # whatever was queued before the close
-                    try:
-                        rest = self.q.get_nowait()
-                    except queue.Empty:
-                        return batch, True
-                    if rest is not None:
-                        batch.append(rest)
+                return batch, True
             batch.append(item)
+        return batch, False
 
     def _write(self, con: sqlite3.Connection, batch: list) -> None:
         wall = time.time()
+        enc = self._encoder.encode
         frames, samples, meta = [], [], []
-        for table, source, t, utc, obj in batch:
+        for table, source, t, utc, obj, _ in batch:
             if table == "frames":
-                frames.append((t, utc, wall, dumps(obj)))
+                frames.append((t, utc, wall, enc(obj)))
             elif table == "samples":
-                samples.append((source, t, utc, wall, dumps(obj)))
+                samples.append((source, t, utc, wall, enc(obj)))
             else:
                 meta.append((source, json.dumps(obj, default=str)))
+        classes = [(i, ref, json.dumps(names)) for i, (ref, names) in self._encoder.new_classes()]
         con.execute("BEGIN")
+        con.executemany("INSERT INTO classes(id, ref, fields) VALUES (?,?,?)", classes)
         con.executemany("INSERT INTO frames(t_s, utc_s, wall_utc_s, data) VALUES (?,?,?,?)", frames)
         con.executemany(
             "INSERT INTO samples(source, t_s, utc_s, wall_utc_s, data) VALUES (?,?,?,?,?)", samples
@@ -167,6 +248,40 @@ class Recorder:
         con.execute("COMMIT")
         self.written["frames"] += len(frames)
         self.written["samples"] += len(samples)
+
+
+def recording_alarms(status: RecorderStatus | None) -> list[dict]:
+    """Rig-floor alarms from a recorder's status: failed, records dropped, falling behind."""
+    if status is None:
+        return []
+    out = []
+    if status.error:
+        out.append(
+            {
+                "level": "alarm",
+                "code": "recording_failed",
+                "message": f"recording stopped: {status.error} ({status.path})",
+            }
+        )
+    if status.dropped:
+        out.append(
+            {
+                "level": "alarm",
+                "code": "recording_dropped",
+                "message": f"recording: {status.dropped} records not recorded (the writer "
+                "could not keep up)",
+            }
+        )
+    if status.behind:
+        out.append(
+            {
+                "level": "warning",
+                "code": "recording_behind",
+                "message": f"recording {status.lag_s:.1f} s behind ({status.backlog} records "
+                "queued); the run is held back until it catches up",
+            }
+        )
+    return out
 
 
 class Recording:
@@ -191,6 +306,11 @@ class Recording:
         self.start_utc_s = float(rows.get("created_utc_s", "nan"))
         self.meta = {k: v for k, v in rows.items() if k not in ("schema_version", "created_utc_s")}
         self.run = json.loads(self.meta.get("run", "{}"))
+        self._decode = loads if version == 1 else RowDecoder(self._class_table).decode
+
+    def _class_table(self) -> dict[int, tuple[str, list[str] | None]]:
+        rows = self.con.execute("SELECT id, ref, fields FROM classes").fetchall()
+        return {i: (ref, json.loads(names)) for i, ref, names in rows}
 
     @property
     def info(self) -> Any:
@@ -212,19 +332,20 @@ class Recording:
 
     def frames(self, since_t_s: float | None = None) -> Iterator[Any]:
         """The recorded Frames in order (from `since_t_s` on)."""
+        decode = self._decode
         for (data,) in self._rows("frames", since_t_s):
-            yield loads(data)
+            yield decode(data)
 
     def frame_rows(self) -> Iterator[tuple[float, float, Any]]:
         """(t_s, utc_s, Frame) in order."""
         q = "SELECT t_s, utc_s, data FROM frames ORDER BY seq"
         for t, utc, data in self.con.execute(q):
-            yield t, utc, loads(data)
+            yield t, utc, self._decode(data)
 
     def samples(self) -> Iterator[tuple[str, Any]]:
         """(source, sample) in the order received."""
         for source, data in self.con.execute("SELECT source, data FROM samples ORDER BY seq"):
-            yield source, loads(data)
+            yield source, self._decode(data)
 
     def _rows(self, table: str, since: float | None):
         if since is None:

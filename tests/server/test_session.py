@@ -202,3 +202,39 @@ def test_a_non_finite_number_in_the_state_is_published_as_null(monkeypatch):
     s._publish()
     live = json.loads(s.latest_pair[1])
     assert live["status"]["bha_dls_deg_m"] is None
+
+
+def test_a_recording_that_falls_behind_holds_the_run_back(tmp_path):
+    """The session steps no tick ahead of a writer more than BEHIND_S behind: the run goes
+    slower and says so; nothing is dropped; it goes on when the writer catches up."""
+    from server.recording.store import Recording
+    from tests.server.recording.test_store import _stalled
+
+    s = Session(s3_noisy(), speed=50.0, record_dir=tmp_path)
+    rec = s.recorder
+    inside, release = _stalled(rec)
+    s.start()
+    try:
+        assert inside.wait(20)
+        st = wait_for(
+            lambda: (
+                (x := s.latest["status"]["recorder"])
+                and x["lag_s"] > 0.6
+                and any(a["code"] == "recording_behind" for a in s.latest["alarms"])
+                and x
+            ),
+            what="the recording_behind alarm",
+        )
+        held = s.twin.tick
+        wait_for(lambda: rec.lag_s() > 1.5, what="more lag")
+        assert s.twin.tick == held  # not one tick more while the writer is stuck
+        release.set()
+        wait_for(lambda: s.twin.tick > held + 50, what="the run going on")
+        assert st["dropped"] == 0
+    finally:
+        release.set()
+        assert s.stop()
+    with Recording(rec.path) as r:
+        t = np.array([f.t_s for f in r.frames()])
+    assert rec.status().dropped == 0 and len(t) == s.twin.tick
+    assert np.allclose(np.diff(t), s.twin.info.dt_s)

@@ -1,25 +1,37 @@
-"""Recording to SQLite: exact round trip of Frames and samples, replay, and kill -9."""
+"""Recording to SQLite: exact round trip of Frames and samples, replay, a writer that falls\nbehind, and kill -9 of a real server at ×50."""
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 
+import httpx
 import numpy as np
 import pytest
 
 from server.recording.codec import dumps, loads
 from server.recording.replay import FrameReplay, ReplaySource
-from server.recording.store import Recorder, Recording, RecordingError
+from server.recording.store import (
+    BEHIND_S,
+    SCHEMA_VERSION,
+    Recorder,
+    Recording,
+    RecordingError,
+    recording_alarms,
+)
+from server.riglink.testing import free_port
 from sim_core.plant import Command
 from sim_core.twin import Twin
 from tests.conftest import ROOT, _load
+from tests.server.conftest import wait_for
 
 
 def same(a, b) -> bool:
@@ -78,7 +90,7 @@ def test_recorder_then_replay_gives_back_the_frames(tmp_path, frames):
         rec.sample(twin.meas, "sim")
     assert rec.written == {"frames": len(fs), "samples": 1}
     with Recording(path) as r:
-        assert r.schema_version == 1 and r.run["seed"] == 3 and r.integrity_ok()
+        assert r.schema_version == SCHEMA_VERSION and r.run["seed"] == 3 and r.integrity_ok()
         assert r.count() == len(fs)
         back = list(r.frames())
         assert len(back) == len(fs) and all(same(a, b) for a, b in zip(back, fs, strict=True))
@@ -101,6 +113,66 @@ def test_recorder_then_replay_gives_back_the_frames(tmp_path, frames):
         assert same(src.step(Command()), twin.meas)  # one sample: the last one again
 
 
+def _stalled(rec: Recorder) -> tuple[threading.Event, threading.Event]:
+    """Make the writer stop inside its next encoding until `release` is set."""
+    inside, release = threading.Event(), threading.Event()
+    real = rec._encoder.encode
+
+    def slow(obj):
+        inside.set()
+        release.wait(30)
+        return real(obj)
+
+    rec._encoder.encode = slow
+    return inside, release
+
+
+def test_a_writer_that_falls_behind_says_so_and_counts_what_it_drops(tmp_path, frames):
+    fs, _ = frames
+    path = tmp_path / "slow.sqlite"
+    rec = Recorder(path, max_queued=4)
+    inside, release = _stalled(rec)
+    rec.frame(fs[0])
+    assert inside.wait(10)  # the writer holds Frame 0
+    t0 = time.monotonic()
+    for f in fs[1:11]:  # 4 fit in the queue, 6 do not: counted, and the caller never waits
+        rec.frame(f)
+    assert time.monotonic() - t0 < 0.5
+    st = rec.status()
+    assert st.dropped == 6 and st.backlog == 5
+    deadline = time.monotonic() + 10
+    while not rec.behind() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    st = rec.status()
+    assert st.behind and st.lag_s > BEHIND_S
+    codes = {a["code"] for a in recording_alarms(st)}
+    assert codes == {"recording_dropped", "recording_behind"}
+    release.set()
+    rec.close()
+    st = rec.status()
+    assert st.backlog == 0 and st.lag_s == 0.0 and not st.behind and st.frames == 5
+    with Recording(path) as r:
+        assert [f.t_s for f in r.frames()] == [f.t_s for f in fs[:5]]
+
+
+def test_a_writer_that_fails_is_an_alarm(tmp_path, frames):
+    fs, _ = frames
+    rec = Recorder(tmp_path / "fails.sqlite")
+
+    def broken(obj):
+        raise OSError("disk full")
+
+    rec._encoder.encode = broken
+    rec.frame(fs[0])
+    rec._thread.join(10)
+    rec.frame(fs[1])  # after the failure: counted, nothing waits for a writer that is gone
+    rec.close()
+    st = rec.status()
+    assert st.error == "OSError: disk full" and st.dropped == 1 and not rec.behind()
+    codes = [a["code"] for a in recording_alarms(st)]
+    assert codes == ["recording_failed", "recording_dropped"]
+
+
 def test_not_a_recording(tmp_path):
     bad = tmp_path / "x.sqlite"
     bad.write_text("hello")
@@ -117,46 +189,75 @@ def test_not_a_recording(tmp_path):
         Recording(tmp_path / "new.sqlite")
 
 
-CHILD = """
-import sys, time
-from server.recording.store import Recorder
-from sim_core.config import load_scenario
-from sim_core.twin import Twin
-sc = load_scenario(sys.argv[2])
-twin = Twin(sc, seed=1)
-rec = Recorder(sys.argv[1], {"scenario": sc.name})
-print("recording", flush=True)
-while True:  # ×20 real time: 200 Frames a second
-    f = twin.step()
-    rec.frame(f)
-    time.sleep(sc.dt_s / 20)
-"""
+def _follow_feed(url: str, got: list, stop: threading.Event) -> None:
+    """Collect (wall_time_s, frame) of each live-feed state until the server goes away."""
+    try:
+        with httpx.stream("GET", url, timeout=httpx.Timeout(10, read=30)) as r:
+            for line in r.iter_lines():
+                if stop.is_set():
+                    return
+                if line.startswith("data: "):
+                    st = json.loads(line[6:])
+                    if st and st.get("frame"):
+                        got.append((st["wall_time_s"], st["frame"]))
+    except httpx.HTTPError:
+        return  # the server was killed
 
 
 @pytest.mark.slow
-def test_kill_9_loses_at_most_a_second(tmp_path):
-    path = tmp_path / "killed.sqlite"
-    scen = ROOT / "scenarios" / "s3-competition-noisy.yaml"
+def test_kill_9_of_serve_at_x50_loses_at_most_a_second(tmp_path):
+    """A real `drilltwin serve --speed 50 --record DIR`, killed with SIGKILL mid-run: the
+    recording opens cleanly, holds every tick from the start without a gap, and every Frame the
+    live feed delivered that was stepped 1 s or more before the kill."""
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    rec_dir = tmp_path / "rec"
+    cmd = [sys.executable, "-m", "server.cli", "serve", "--speed", "50", "--port", str(port)]
+    cmd += ["--viser-port", "0", "--record", str(rec_dir)]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.Popen(
-        [sys.executable, "-c", CHILD, str(path), str(scen)], stdout=subprocess.PIPE, env=env
-    )
+    srv = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    got: list = []
+    stop = threading.Event()
+    reader = threading.Thread(target=_follow_feed, args=(base + "/api/feed", got, stop))
     try:
-        assert p.stdout.readline().strip() == b"recording"
-        time.sleep(4.0)
+        state = wait_for(lambda: _get_json(base + "/api/state"), timeout=90, what="serve")
+        reader.start()
+        wait_for(lambda: got and got[-1][1]["t_s"] > 300.0, timeout=60, what="a 300 s run")
+        status = _get_json(base + "/api/state")["status"]
         t_kill = time.time()
-        os.kill(p.pid, signal.SIGKILL)
-        p.wait(10)
+        os.kill(srv.pid, signal.SIGKILL)
+        srv.wait(10)
     finally:
-        if p.poll() is None:
-            p.kill()
-        p.stdout.close()
-    with Recording(path) as r:
+        stop.set()
+        if srv.poll() is None:
+            srv.kill()
+            srv.wait(10)
+        if reader.is_alive():
+            reader.join(40)
+    assert state["status"]["recording"] and status["recorder"]["error"] is None
+    with Recording(status["recording"]) as r:
         assert r.integrity_ok()
-        n = r.count()
-        last_written = r.con.execute("SELECT max(wall_utc_s) FROM frames").fetchone()[0]
-        frames = list(r.frames())
-    assert n > 100 and len(frames) == n
-    assert t_kill - last_written <= 1.0, t_kill - last_written
-    t = np.array([f.t_s for f in frames])
-    assert np.all(np.diff(t) > 0) and t[0] == pytest.approx(0.0, abs=0.2)
+        frames = {round(f.t_s, 6): f for f in r.frames()}
+    t = np.array(sorted(frames))
+    dt = r.info.dt_s
+    assert t[0] == 0.0 and np.allclose(np.diff(t), dt)  # no tick missing
+    due = [(w, f) for w, f in got if w <= t_kill - 1.0]
+    assert len(due) > 50
+    missing = [f["t_s"] for _, f in due if round(f["t_s"], 6) not in frames]
+    assert not missing, f"{len(missing)} Frames stepped > 1 s before the kill are not recorded"
+    for _, f in due:
+        mine = frames[round(f["t_s"], 6)]
+        assert (mine.mode, float(mine.wob_n), float(mine.est_bit_md_m)) == (
+            f["mode"],
+            f["wob_n"],
+            f["est_bit_md_m"],
+        )
+    print(f"recorded to t = {t[-1]:.1f} s; the feed's last Frame t = {got[-1][1]['t_s']:.1f} s")
+
+
+def _get_json(url: str):
+    try:
+        r = httpx.get(url, timeout=3)
+        return r.json() if r.status_code == 200 else None
+    except httpx.HTTPError:
+        return None
