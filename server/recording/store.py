@@ -27,10 +27,10 @@ and a record that finds the queue full is counted in `dropped` and raised as an 
 from __future__ import annotations
 
 import json
-import queue
 import sqlite3
 import threading
 import time
+from collections import deque
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -42,6 +42,7 @@ from server.recording.rows import RowDecoder, RowEncoder
 SCHEMA_VERSION = 2
 BEHIND_S = 0.6  # a writer this far behind holds the session back (see the module docstring)
 MAX_QUEUED = 20_000  # records queued at most (~10 s of a ×200 run)
+PAGE_SIZE = 16_384  # B: ~5 rows of ~2.7 kB a page (4 kB pages hold one and waste a third)
 MAX_BATCH = 1_000  # records in one transaction at most (~0.2 s of encoding)
 _DDL = (
     "CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)",
@@ -95,9 +96,11 @@ class Recorder:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.start_utc_s = time.time() if start_utc_s is None else start_utc_s
         self.commit_every_s = commit_every_s
-        self.q: queue.Queue = queue.Queue(max_queued)
+        self.max_queued = max_queued
+        self.q: deque = deque()  # append and popleft are atomic: no lock per record
         self.written = {"frames": 0, "samples": 0}
         self.dropped = 0
+        self.cpu_s = 0.0  # the writer thread's CPU time encoding and writing, s
         self.error: str | None = None
         self._in_flight: tuple[int, float] | None = None  # (records, oldest queued at)
         self._encoder = RowEncoder()
@@ -115,11 +118,13 @@ class Recorder:
             con.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", meta.items())
         con.close()
         self._closed = threading.Event()
+        self._closing = threading.Event()
         self._thread = threading.Thread(target=self._main, name="recorder", daemon=True)
         self._thread.start()
 
     def _connect(self) -> sqlite3.Connection:
         con = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+        con.execute(f"PRAGMA page_size={PAGE_SIZE}")  # a new file only (before WAL)
         con.execute("PRAGMA journal_mode=WAL")
         con.execute("PRAGMA synchronous=NORMAL")
         return con
@@ -143,10 +148,10 @@ class Recorder:
         if self.error is not None:  # the writer stopped: nothing more is recorded (alarmed)
             self.dropped += 1
             return
-        try:
-            self.q.put_nowait((*item, time.monotonic()))
-        except queue.Full:
+        if len(self.q) >= self.max_queued:
             self.dropped += 1
+            return
+        self.q.append((*item, time.monotonic()))
 
     def lag_s(self) -> float:
         """Age of the oldest record not yet committed, s (0 when none; safe from any thread)."""
@@ -154,7 +159,7 @@ class Recorder:
         oldest = flight[1] if flight else None
         if oldest is None:
             try:
-                oldest = self.q.queue[0][-1]
+                oldest = self.q[0][-1]
             except IndexError:  # nothing queued (or taken meanwhile)
                 return 0.0
         return max(0.0, time.monotonic() - oldest)
@@ -170,7 +175,7 @@ class Recorder:
             path=str(self.path),
             frames=self.written["frames"],
             samples=self.written["samples"],
-            backlog=self.q.qsize() + (flight[0] if flight else 0),
+            backlog=len(self.q) + (flight[0] if flight else 0),
             lag_s=round(self.lag_s(), 3),
             dropped=self.dropped,
             error=self.error,
@@ -179,12 +184,7 @@ class Recorder:
     def close(self, timeout: float | None = 10.0) -> None:
         """Write what is queued, commit and close."""
         if not self._closed.is_set():
-            while self._thread.is_alive():
-                try:
-                    self.q.put(None, timeout=0.1)
-                    break
-                except queue.Full:
-                    continue
+            self._closing.set()
             self._thread.join(timeout)
             self._closed.set()
 
@@ -199,32 +199,29 @@ class Recorder:
         con = self._connect()
         try:
             done = False
-            last_commit = time.monotonic()
             while not done:
-                batch, done = self._gather(last_commit + self.commit_every_s)
-                if batch:
-                    self._in_flight = (len(batch), batch[0][-1])
-                    self._write(con, batch)
+                done = self._closing.wait(self.commit_every_s)
+                while self.q:  # all that is queued, MAX_BATCH at a time
+                    self._in_flight = (min(len(self.q), MAX_BATCH), self.q[0][-1])
+                    cpu = time.thread_time()
+                    self._write(con, self._take())
+                    self.cpu_s += time.thread_time() - cpu
                     self._in_flight = None
-                last_commit = time.monotonic()
         except Exception as exc:  # a full disk must not take the loop down: say so
             self.error = f"{type(exc).__name__}: {exc}"
         finally:
             self._in_flight = None
             con.close()
 
-    def _gather(self, until: float) -> tuple[list, bool]:
-        """What is queued until `until` (monotonic), at most MAX_BATCH; True at the close."""
-        batch: list = []
-        while len(batch) < MAX_BATCH:
-            try:
-                item = self.q.get(timeout=max(0.0, until - time.monotonic()))
-            except queue.Empty:
-                return batch, False
-            if item is None:
-                return batch, True
-            batch.append(item)
-        return batch, False
+    def _take(self) -> list:
+        """Up to MAX_BATCH of the queued records, oldest first."""
+        q, batch = self.q, []
+        try:
+            while len(batch) < MAX_BATCH:
+                batch.append(q.popleft())
+        except IndexError:  # the queue is empty
+            pass
+        return batch
 
     def _write(self, con: sqlite3.Connection, batch: list) -> None:
         wall = time.time()
