@@ -49,6 +49,7 @@ from server.schema import (
     PathMethodBody,
     ResetBody,
     ScenarioBody,
+    SeekBody,
     SpeedBody,
     TargetsBody,
     frame_to_wire,
@@ -365,6 +366,11 @@ def create_app(settings: Settings) -> FastAPI:
     async def speed(body: SpeedBody) -> JSONResponse:
         """Real time × speed, 1 to 200 (the achieved speed is in the status)."""
         return await act("speed", speed=body.speed)
+
+    @app.post("/api/actions/seek", tags=["actions"], responses=replies)
+    async def seek(body: SeekBody) -> JSONResponse:
+        """Replay only: play on from recording time `t_s` (409 for a live or mirrored run)."""
+        return await act("seek", t_s=body.t_s)
 
     @app.post("/api/actions/jam", tags=["actions"], responses=replies)
     async def jam(_: Annotated[NoFields, Body()]) -> JSONResponse:

@@ -237,9 +237,14 @@ class ToolFace(BaseModel):
     target_index: int | None = Field(description="the target the required tool face is for")
 
 
+class ReplaySpan(BaseModel):
+    start_s: float = Field(description="simulated time of the recording's first Frame, s")
+    end_s: float = Field(description="simulated time of the recording's last Frame, s")
+
+
 class RunStatus(BaseModel):
     state: RunState
-    run_id: int = Field(description="increments on every reset or new scenario")
+    run_id: int = Field(description="increments on every reset, new scenario or replay seek")
     speed: float = Field(description="requested speed: simulated s per wall s")
     achieved_speed: float = Field(description="measured over the last seconds")
     behind: bool = Field(description="true when the machine cannot keep the requested speed")
@@ -263,6 +268,7 @@ class RunStatus(BaseModel):
     )
     mirror: LinkStatus | None = Field(None, description="the rig link's status (mirror mode)")
     recording: str | None = Field(None, description="the SQLite file this run is recorded to")
+    replay: ReplaySpan | None = Field(None, description="a replayed recording's span (seek)")
     recorder: RecorderStatus | None = Field(
         None, description="how the recording keeps up (counts, backlog, lag, records dropped)"
     )
@@ -310,6 +316,12 @@ class NoFields(_Body):
 
 class SpeedBody(_Body):
     speed: float = Field(ge=1.0, le=200.0, description="real time × speed, 1 to 200")
+
+
+class SeekBody(_Body):
+    t_s: float = Field(
+        ge=0.0, allow_inf_nan=False, description="recording time to play on from, s (replay only)"
+    )
 
 
 class BentAngleBody(_Body):

@@ -632,6 +632,30 @@ class Session:
         self._new_run_state()
         self._scene_call("new_run", twin.info)
 
+    def _do_seek(self, t_s: float) -> ActionResult:
+        """Replay only: play on from recording time `t_s`. The display's run starts over
+        (run_id + 1) with the Frames before t_s already played; paused stays paused."""
+        player = self.twin
+        if not isinstance(player, FramePlayer):
+            what = "mirrors a connected rig" if self.link is not None else "is a simulation"
+            return conflict(f"seek: only a replayed recording can seek; this run {what}")
+        if not (isinstance(t_s, (int, float)) and math.isfinite(t_s)):
+            return invalid("t_s: must be a number")
+        lo, hi = player.start_s, player.end_s
+        if not lo <= t_s <= hi:
+            return invalid(f"t_s: {t_s:g} s is outside the recording ({lo:g} to {hi:g} s)")
+        before = player.seek(float(t_s))
+        self.run_id += 1
+        self.error = None
+        if self.state in ("finished", "error", "idle"):
+            self.state = "running"
+        self._new_run_state()
+        self._scene_call("new_run", player.info)
+        if before:
+            self._record(before)
+            self._scene_call("update", before, self.record, self._status_now())
+        return ok(f"seek: t = {t_s:g} s (run {self.run_id})")
+
     def _do_summary(self) -> ActionResult:
         summary = self.record.summary(self._run_wall) if self.record.frames else None
         data = {"run_id": self.run_id, "state": self.state, "summary": jsonable(summary)}
@@ -680,7 +704,14 @@ class Session:
             "mirror": None if self.link is None else self.link.status().as_dict(),
             "recording": None if self.recorder is None else str(self.recorder.path),
             "recorder": None if self.recorder is None else self.recorder.status().as_dict(),
+            "replay": self._replay_span(),
         }
+
+    def _replay_span(self) -> dict | None:
+        """A replay's span on the recording's clock (the seek control's range), else None."""
+        if not isinstance(self.twin, FramePlayer):
+            return None
+        return {"start_s": self.twin.start_s, "end_s": self.twin.end_s}
 
     def _publish(self) -> None:
         rec = self.record

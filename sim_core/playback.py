@@ -1,12 +1,14 @@
 """Play a run back from its Frames: the same step verb as a Twin, so every edge (the live
 session, the scene, the deliverables) runs from a recording as it does from a live twin.
 
-`FramePlayer(info, frames)` yields the Frames in order; rig-floor actions that need a rig
-(jam drilling, fitting a bent sub) are refused with the reason (`ActionRefused`).
+`FramePlayer(info, frames)` yields the Frames in order and can seek (`seek(t_s)`: the next
+`step()` gives the first Frame at or after t_s); rig-floor actions that need a rig (jam
+drilling, fitting a bent sub) are refused with the reason (`ActionRefused`).
 """
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 
 from sim_core.record import RunInfo
@@ -43,6 +45,24 @@ class FramePlayer:
     @property
     def done(self) -> bool:
         return self.index >= len(self.frames)
+
+    @property
+    def start_s(self) -> float:
+        """Simulated time of the first recorded Frame, s (0 without Frames)."""
+        return float(self.frames[0].t_s) if self.frames else 0.0
+
+    @property
+    def end_s(self) -> float:
+        """Simulated time of the last recorded Frame, s (0 without Frames)."""
+        return float(self.frames[-1].t_s) if self.frames else 0.0
+
+    def seek(self, t_s: float) -> list[Frame]:
+        """Go to simulated time `t_s`, s: the next `step()` gives the first Frame at or after
+        it. Returns the Frames before it (what a display shows as already played)."""
+        times = [f.t_s for f in self.frames]
+        self.index = bisect.bisect_left(times, t_s - 1e-9)
+        self.last_frame = self.frames[self.index - 1] if self.index else None
+        return self.frames[: self.index]
 
     def step(self) -> Frame:
         """The next recorded Frame (IndexError past the end)."""

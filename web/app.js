@@ -213,7 +213,26 @@ function renderControls(s) {
     speed.value = v;
   }
   renderBent(s);
+  renderSeek(s);
   $("btn-jam").disabled = !(s.state === "running" && last && DRILLING.includes(last.mode));
+}
+
+// replay only: the position on the recording's clock, and the control to seek
+function renderSeek(s) {
+  const box = $("seek-box");
+  box.hidden = !s.replay;
+  if (!s.replay) return;
+  const seek = $("seek");
+  seek.min = String(s.replay.start_s);
+  seek.max = String(s.replay.end_s);
+  const t = last ? last.t_s : s.replay.start_s;
+  if (document.activeElement !== seek) seek.value = String(t);
+  setText("seek-pos", `${clock(t)} / ${clock(s.replay.end_s)}`);
+}
+
+function seekTo(t) {
+  if (Number.isFinite(t)) post("seek", { t_s: t });
+  else showToast("seek to t: enter a time in seconds", false);
 }
 
 function renderBent(s) {
@@ -340,6 +359,8 @@ function wire() {
     if (last) renderBent(last.status);
   };
   $("btn-bent").onclick = fitBent;
+  $("seek").onchange = (e) => seekTo(Number(e.target.value));
+  $("btn-seek").onclick = () => seekTo($("seek-t").value === "" ? NaN : Number($("seek-t").value));
   // ticks of the dial
   const g = $("dial-ticks");
   for (let a = 0; a < 360; a += 15) {

@@ -299,3 +299,44 @@ def test_deliverable_downloads(client):
     r = client.get("/api/deliverables/report.html", timeout=60)
     assert r.status_code == 200 and "<html" in r.text.lower()
     assert_stepping(client)
+
+
+# ----------------------------------------------------------------------------- replay seek
+def test_seek_in_a_replay(fresh):
+    """POST /api/actions/seek: the replay plays on from t, with the Frames before t already
+    played (the history and the state as if it had played there); backwards too; bad input
+    is a 422 naming the field; a simulated run refuses it."""
+    from server.schema import frame_to_wire
+    from sim_core.playback import FramePlayer
+    from sim_core.twin import Twin
+    from tests.server.conftest import s3_noisy
+
+    twin = Twin(s3_noisy(), seed=4)
+    frames = [twin.step() for _ in range(800)]
+    wire = [frame_to_wire(f) for f in frames]
+    _, c = fresh(runner=FramePlayer(twin.info, frames), speed=1.0)
+    st = state(c)["status"]
+    assert st["replay"] == {"start_s": 0.0, "end_s": frames[-1].t_s}
+    assert post(c, "pause").status_code == 200
+    for k in (500, 120):  # forwards, then back
+        r = post(c, "seek", {"t_s": frames[k].t_s})
+        assert r.status_code == 200, r.text
+        s = wait_for(lambda k=k: (x := state(c))["status"]["tick"] == k and x, what="the seek")
+        assert s["status"]["state"] == "paused" and s["frame"] == wire[k - 1]
+        page = c.get("/api/frames?since=-1&limit=1000").json()
+        assert page["frames"] == wire[:k]
+    assert post(c, "resume").status_code == 200
+    wait_for(lambda: state(c)["status"]["tick"] > 125, what="playing on")
+    page = c.get("/api/frames?since=-1&limit=1000").json()
+    assert page["frames"] == wire[: len(page["frames"])]
+    for body, field in (
+        ({"t_s": 1e4}, "outside the recording"),
+        ({"t_s": -1.0}, "t_s"),
+        ({"t_s": "x"}, "t_s"),
+        ({}, "t_s"),
+    ):
+        r = post(c, "seek", body)
+        assert r.status_code == 422 and field in r.text, (body, r.text)
+    _, sim = fresh()
+    r = post(sim, "seek", {"t_s": 1.0})
+    assert r.status_code == 409 and "only a replayed recording can seek" in r.text
