@@ -95,6 +95,33 @@ def triad(v1_b, v2_b, v1_ref, v2_ref) -> np.ndarray:
     return frame(v1_ref, v2_ref) @ frame(v1_b, v2_b).T
 
 
+def magnetic_reference_c(dip_deg: float, declination_deg: float) -> np.ndarray:
+    """The Earth field's direction in {Ic} (unit vector) from its dip and declination, deg."""
+    dip, dec = math.radians(dip_deg), math.radians(declination_deg)
+    m_i = np.array([math.cos(dip) * math.cos(dec), math.cos(dip) * math.sin(dec), math.sin(dip)])
+    return inertial_to_control(m_i)
+
+
+GRAVITY_REF_C = np.array([1.0, 0.0, 0.0])  # gravity in {Ic}: straight down, along +x_c
+
+
+def attitude_from_vectors(
+    acc_b: np.ndarray, mag_b: np.ndarray, mag_ref_c: np.ndarray
+) -> tuple[float, float, float]:
+    """(φ, θ, ψ) of the body in {Ic}, rad, from the accelerometer (g) and magnetometer (any
+    unit) vectors in the body frame, as MWD tools do it: TRIAD, gravity the primary vector."""
+    return euler_from_rotation(triad(acc_b, mag_b, GRAVITY_REF_C, mag_ref_c))
+
+
+def vectors_from_attitude(
+    phi: float, theta: float, psi: float, mag_ref_c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The noise-free accelerometer (g) and magnetometer (unit field) vectors in the body frame
+    of a body at (φ, θ, ψ) in {Ic}, rad (the inverse of `attitude_from_vectors`)."""
+    r = rot_ic_body(phi, theta, psi)
+    return r.T @ GRAVITY_REF_C, r.T @ mag_ref_c
+
+
 @dataclass
 class Measurement:
     """One sample of every sensor. Angles in rad, speeds in RPM, SI otherwise."""
@@ -124,13 +151,8 @@ class IMU:
         self.acc_bias = cfg.acc_bias * signs[0:3]
         self.mag_bias = cfg.mag_bias * signs[3:6]
         self.gyro_bias = cfg.gyro_bias_rad_s * signs[6:9]
-        dip = math.radians(cfg.magnetic_dip_deg)
-        dec = math.radians(cfg.magnetic_declination_deg)
-        m_i = np.array(
-            [math.cos(dip) * math.cos(dec), math.cos(dip) * math.sin(dec), math.sin(dip)]
-        )
-        self.mag_ref_c = inertial_to_control(m_i)
-        self.grav_ref_c = np.array([1.0, 0.0, 0.0])
+        self.mag_ref_c = magnetic_reference_c(cfg.magnetic_dip_deg, cfg.magnetic_declination_deg)
+        self.grav_ref_c = GRAVITY_REF_C
         self._last_phi = 0.0
 
     def read(self, phi: float, theta: float, psi: float, omega_b: np.ndarray):
@@ -150,8 +172,7 @@ class IMU:
         acc = r.T @ self.grav_ref_c + self.acc_bias + rng.normal(0.0, c.acc_noise or 0.0, 3)
         mag = r.T @ self.mag_ref_c + self.mag_bias + rng.normal(0.0, c.mag_noise or 0.0, 3)
         gyro = omega_b + self.gyro_bias + rng.normal(0.0, c.gyro_noise_rad_s or 0.0, 3)
-        r_est = triad(acc, mag, self.grav_ref_c, self.mag_ref_c)
-        ph, th, ps = euler_from_rotation(r_est)
+        ph, th, ps = attitude_from_vectors(acc, mag, self.mag_ref_c)
         # keep the roll continuous: unwrap it next to the previous reading
         ph = ph + 2.0 * math.pi * round((self._last_phi - ph) / (2.0 * math.pi))
         self._last_phi = ph

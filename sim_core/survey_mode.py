@@ -63,8 +63,8 @@ from sim_core.model import ModelParams, ParamStore, as_store
 from sim_core.plant import Command
 from sim_core.sensors import Measurement, gravity_tilt_angles
 from sim_core.survey import SurveyStation, dls_rad_m, minimum_curvature
+from sim_core.units import G0_M_S2
 
-G0_M_S2 = 9.80665
 QC_MAX_ANGLE_STD_RAD = 0.05
 QC_MAX_BIT_MOVE_M = 0.001
 QC_GRAVITY_TOL = 0.10

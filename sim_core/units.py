@@ -8,6 +8,7 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 INCH_M = 0.0254
 BAR_PA = 1e5  # pressure: 1 bar in Pa
+G0_M_S2 = 9.80665  # standard gravity, m/s² (an accelerometer reads in g)
 
 
 M_S_TO_CM_MIN = 6000.0  # ROP: m/s → cm/min (the rig's 0.67 cm/min is 1.117e-4 m/s)
@@ -57,6 +58,18 @@ TO_SI: dict[str, float] = {
     "rpm": 1.0,
     "rev/min": 1.0,
     "1/min": 1.0,
+    # acceleration (a downhole accelerometer; kept in g inside, as the IMU reads it)
+    "g": 1.0,
+    "m/s2": 1.0 / G0_M_S2,
+    "m/s²": 1.0 / G0_M_S2,
+    # magnetic flux density (a downhole magnetometer)
+    "T": 1.0,
+    "mT": 1e-3,
+    "uT": 1e-6,
+    "µT": 1e-6,
+    "nT": 1e-9,
+    "G": 1e-4,
+    "mG": 1e-7,
 }
 # The SI unit each of the above belongs to (its dimension), to tell a WOB in kN from one in °C.
 DIMENSION: dict[str, str] = {
@@ -66,6 +79,8 @@ DIMENSION: dict[str, str] = {
     **dict.fromkeys(["N.m", "N·m", "kN.m", "kN·m", "ft.lbf", "kft.lbf"], "N.m"),
     **dict.fromkeys(["rad", "deg", "°"], "rad"),
     **dict.fromkeys(["rpm", "rev/min", "1/min"], "rpm"),
+    **dict.fromkeys(["g", "m/s2", "m/s²"], "g"),
+    **dict.fromkeys(["T", "mT", "uT", "µT", "nT", "G", "mG"], "T"),
 }
 
 

@@ -2,6 +2,7 @@
 
     drilltwin emulate-rig --protocol opcua|wits0|json [--port N] [--scenario F] [--seed S]
                           [--speed K] [--fault KIND ...] [--fault-every N] [--udp HOST:PORT]
+                          [--raw-imu]
 
 It prints the URL a link connects to (`drilltwin: rig emulator … serving URL`) and runs until
 interrupted (SIGINT/SIGTERM) or `--duration` seconds have passed.
@@ -45,6 +46,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     e.add_argument("--fault-every", type=int, default=50, help="samples between faults (50)")
     e.add_argument("--mapping", help="mapping YAML (names, units, datum) for the served signals")
     e.add_argument(
+        "--raw-imu",
+        action="store_true",
+        help="serve the downhole tool's raw accelerometer and magnetometer instead of "
+        "inclination, azimuth and tool faces (opcua: AccelerometerX/Y/Z, MagnetometerX/Y/Z; "
+        "json: acc_b, mag_b)",
+    )
+    e.add_argument(
         "--udp", metavar="HOST:PORT", help="json: also send every line to this UDP address"
     )
     e.add_argument("--truth-log", help="write what was sent and the simulated truth (JSON lines)")
@@ -81,8 +89,10 @@ def _scenario(args):
 def _publisher(args, mapping, port: int):
     if args.protocol == "opcua":
         from server.riglink.opcua import OpcUaRigServer
+        from server.riglink.signals import ANGLES
 
-        return OpcUaRigServer(mapping, args.host, port)
+        omit = ANGLES if mapping.attitude == "raw" else ()
+        return OpcUaRigServer(mapping, args.host, port, omit=omit)
     if args.protocol == "wits0":
         from server.riglink.wits0 import Wits0Server
 
@@ -107,6 +117,10 @@ def main(args: argparse.Namespace) -> int:
         return _fail("--speed: must be between 0.1 and 200")
     if args.udp and args.protocol != "json":
         return _fail("--udp: only with --protocol json")
+    if args.raw_imu and args.protocol == "wits0":
+        return _fail("--raw-imu: WITS0 has no items for raw sensors (use opcua or json)")
+    if args.raw_imu:
+        mapping = mapping.model_copy(update={"attitude": "raw"})
     port = args.port if args.port is not None else DEFAULT_PORTS[args.protocol]
     if not _port_free(args.host, port):
         return _fail(f"--port: {args.host}:{port} is already in use")

@@ -6,6 +6,7 @@ from server.riglink.link import RigLink
 from server.riglink.mapping import RigMapping
 from sim_core.config import Scenario
 from sim_core.model import ModelParams
+from sim_core.sensors import magnetic_reference_c
 
 SCHEMES = ("opc.tcp://", "wits0://", "serial://", "ws://", "wss://", "udp://")
 
@@ -15,7 +16,13 @@ def open_link(
 ) -> RigLink:
     """The link for a rig URL (not started); ValueError names an unknown scheme."""
     p = ModelParams.from_scenario(scenario)
-    kw = dict(k_wc_n_m=p.k_wc_n_m, k_hm_m_s_per_rpm=p.k_hm_m_s_per_rpm, control=control)
+    nz = scenario.noise
+    kw = dict(
+        k_wc_n_m=p.k_wc_n_m,
+        k_hm_m_s_per_rpm=p.k_hm_m_s_per_rpm,
+        mag_ref_c=magnetic_reference_c(nz.magnetic_dip_deg, nz.magnetic_declination_deg),
+        control=control,
+    )
     if url.startswith("opc.tcp://"):
         from server.riglink.opcua import OpcUaLink
 

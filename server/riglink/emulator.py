@@ -14,6 +14,9 @@ Faults (`FAULTS`), in turn, one every `fault_every` samples sent (a dropout paus
 - `stuck`: every reading repeats the previous one for `stuck_samples` samples (time moves on);
 - `duplicate`: a sample is sent twice;  `out_of_order`: two samples are sent swapped;
 - `disconnect`: every client connection is dropped (OPC UA: the server restarts).
+With `attitude: raw` in the mapping (`--raw-imu`) the downhole tool reports its raw
+accelerometer and magnetometer instead of its angles (the simulated IMU's readings in the
+physical IMU mode; in the thesis mode those of the measured attitude).
 `truth_log` (JSON lines) records per sample what was sent, the fault, and the simulated truth.
 """
 
@@ -33,7 +36,7 @@ from server.riglink.jsonlines import measurement_to_line
 from server.riglink.mapping import RigMapping, SignalEncoder
 from sim_core.config import Scenario
 from sim_core.frames import body_axis_i, inclination_azimuth
-from sim_core.sensors import Measurement
+from sim_core.sensors import Measurement, magnetic_reference_c, vectors_from_attitude
 from sim_core.telemetry import MEASURED_FIELDS, Frame
 from sim_core.twin import Twin
 
@@ -84,7 +87,9 @@ class RigEmulator:
         self.speed = speed
         self.plan = faults or FaultPlan(())
         self.map = mapping or RigMapping()
-        self.encoder = SignalEncoder(self.map, scenario.rig.k_wc_n_m)
+        nz = scenario.noise
+        self.mag_ref_c = magnetic_reference_c(nz.magnetic_dip_deg, nz.magnetic_declination_deg)
+        self.encoder = SignalEncoder(self.map, scenario.rig.k_wc_n_m, self.mag_ref_c)
         self.truth_log = Path(truth_log) if truth_log else None
         self.dropout_s = dropout_s
         self.stuck_samples = stuck_samples
@@ -95,12 +100,25 @@ class RigEmulator:
         self._stuck: dict[str, float] | None = None
         self._stuck_left = 0
         self._quiet_until = 0.0
+        self._frame_meas: Measurement | None = None  # the measurement of the tick being sent
+
+    def _raw(self, m: dict[str, float]) -> tuple | None:
+        """The tool's raw (acc g, mag unit field) readings of this tick for `attitude: raw`:
+        the simulated IMU's own (physical IMU mode), else those of the measured attitude."""
+        if self.map.attitude != "raw":
+            return None
+        meas = self._frame_meas
+        if meas is not None and meas.acc_b is not None and meas.mag_b is not None:
+            return meas.acc_b, meas.mag_b
+        return vectors_from_attitude(m["imu_phi"], m["imu_theta"], m["imu_psi"], self.mag_ref_c)
 
     def _payload(self, utc: float, t_s: float, m: dict[str, float]):
+        raw = self._raw(m)
         if getattr(self.pub, "kind", "signals") == "measurement":
-            meas = Measurement(t_s=t_s, **m)
-            return ("line", measurement_to_line(meas, utc))
-        return ("signals", utc, self.encoder.signals(t_s, m))
+            vec = {} if raw is None else {"acc_b": raw[0], "mag_b": raw[1]}
+            meas = Measurement(t_s=t_s, **m, **vec)
+            return ("line", measurement_to_line(meas, utc, angles=raw is None))
+        return ("signals", utc, self.encoder.signals(t_s, m, raw))
 
     async def _send(self, payload) -> None:
         if payload[0] == "line":
@@ -144,6 +162,7 @@ class RigEmulator:
     async def run(
         self, on_ready: Callable[[], None] | None = None, duration_s: float | None = None
     ):
+        meas0 = self.twin.meas  # a tick's Frame is made from the measurement before its step
         first = self.twin.step()  # the first tick builds what the loop needs: before serving
         await self.pub.start()
         if on_ready is not None:
@@ -156,9 +175,12 @@ class RigEmulator:
         try:
             while not self.stop_event.is_set():
                 if first is not None:
-                    frame, first = first, None
+                    frame, first, self._frame_meas = first, None, meas0
+                elif not self.twin.done:
+                    self._frame_meas = self.twin.meas
+                    frame = self.twin.step()
                 else:
-                    frame = self.twin.step() if not self.twin.done else self._idle_frame()
+                    frame = self._idle_frame()
                 due = wall0 + frame.t_s / self.speed
                 delay = due - time.monotonic()
                 if delay > 0:
@@ -185,6 +207,9 @@ class RigEmulator:
                     rec["truth"] = truth_fields(frame)
                     if payload[0] == "signals":
                         rec["signals"] = payload[2]
+                    raw = self._raw(m)
+                    if raw is not None:  # the tool's raw readings (acc g, mag unit field)
+                        rec["raw"] = [[float(x) for x in v] for v in raw]
                     log.write(json.dumps(rec, allow_nan=True) + "\n")
                     log.flush()
                 k += 1

@@ -34,9 +34,10 @@ _NOTES = {
     "td_angle_rad": "top-drive angle, rad (not wrapped)",
     "td_torque_nm": "top-drive torque, N·m",
     "wob_n": "weight on bit (load cell), N",
-    "imu_phi": "IMU roll φ of the body in {Ic}, rad (continuous, not wrapped)",
-    "imu_theta": "IMU pitch θ of the body in {Ic}, rad",
-    "imu_psi": "IMU yaw ψ of the body in {Ic}, rad",
+    "imu_phi": "IMU roll φ of the body in {Ic}, rad (continuous, not wrapped); null with acc_b "
+    "and mag_b given: the twin computes φ, θ, ψ from them",
+    "imu_theta": "IMU pitch θ of the body in {Ic}, rad (null: from acc_b and mag_b)",
+    "imu_psi": "IMU yaw ψ of the body in {Ic}, rad (null: from acc_b and mag_b)",
     "acc_b": "accelerometer, body frame, g (physical IMU mode)",
     "mag_b": "magnetometer, body frame, unit field (physical IMU mode)",
     "gyro_b": "gyro, body frame, rad/s (physical IMU mode)",
@@ -56,6 +57,7 @@ RANGES: dict[str, tuple[float, float]] = {
 FIELDS = [f for f in dataclasses.fields(Measurement)]
 SCALARS = tuple(f.name for f in FIELDS if f.type == "float" and f.name != "t_s")
 VECTORS = tuple(f.name for f in FIELDS if f.type.startswith("np.ndarray"))
+IMU_ANGLES = ("imu_phi", "imu_theta", "imu_psi")
 
 
 def _wire_model() -> type[BaseModel]:
@@ -89,11 +91,12 @@ def measurement_schema() -> dict:
     return MeasurementWire.model_json_schema()
 
 
-def measurement_to_line(m: Measurement, t_rig: float) -> str:
-    """A Measurement → one JSON line (no newline), `t_s` = rig clock; NaN written as NaN."""
+def measurement_to_line(m: Measurement, t_rig: float, angles: bool = True) -> str:
+    """A Measurement → one JSON line (no newline), `t_s` = rig clock; NaN written as NaN.
+    `angles=False`: the IMU angles null (a tool that reports raw acc_b and mag_b only)."""
     d: dict[str, Any] = {"t_s": t_rig}
     for name in SCALARS:
-        d[name] = float(getattr(m, name))
+        d[name] = None if not angles and name in IMU_ANGLES else float(getattr(m, name))
     for name in VECTORS:
         v = getattr(m, name)
         d[name] = None if v is None else [float(x) for x in np.asarray(v).ravel()]
@@ -119,6 +122,7 @@ class JsonLink(RigLink):
         self.protocol = "json-udp" if url.startswith("udp://") else "json-ws"
         self._rest: dict[str, Any] = {}
         self._t0: float | None = None
+        self._phi = 0.0  # the last roll computed from raw vectors, rad
 
     def _make_gate(self):
         from server.riglink.status import SampleGate
@@ -144,7 +148,23 @@ class JsonLink(RigLink):
                 self.gate.unparsable("unparsable")
                 continue
             self._rest = rest
+            self._raw_attitude(values, rest)
             self._accept(t_rig, values)
+
+    def _raw_attitude(self, values: dict[str, float], rest: dict[str, Any]) -> None:
+        """IMU angles null, acc_b and mag_b given: the angles from the vectors (TRIAD, as the
+        simulated IMU), φ next to the last one. Left nan (rejected) when they give none."""
+        if not all(math.isnan(values[n]) for n in IMU_ANGLES):
+            return
+        acc, mag = rest.get("acc_b"), rest.get("mag_b")
+        if acc is None or mag is None or None in acc or None in mag:
+            return
+        try:
+            got = self.converter.raw_attitude(np.array(acc, float), np.array(mag, float), self._phi)
+        except ValueError:
+            return
+        values.update(zip(IMU_ANGLES, got, strict=True))
+        self._phi = got[0]
 
     def _convert(self, t_rig: float, values: dict[str, float]) -> RigMeasurement:
         if self._t0 is None:

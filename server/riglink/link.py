@@ -56,6 +56,7 @@ class RigLink:
         *,
         k_wc_n_m: float = 1000.0,
         k_hm_m_s_per_rpm: float = 1.0,
+        mag_ref_c=None,
         control: bool = False,
         clock: Callable[[], float] = time.monotonic,
     ):
@@ -64,7 +65,7 @@ class RigLink:
         self.control = control
         self.clock = clock
         self.gate = self._make_gate()
-        self.converter = SampleConverter(self.map, k_wc_n_m, k_hm_m_s_per_rpm)
+        self.converter = SampleConverter(self.map, k_wc_n_m, k_hm_m_s_per_rpm, mag_ref_c)
         self.k_hm = k_hm_m_s_per_rpm
         self._queue: deque[Measurement] = deque(maxlen=QUEUE_CAP)
         self._qlock = threading.Lock()
@@ -87,7 +88,7 @@ class RigLink:
         names = [n for n in SIGNALS if not SIGNALS[n].setpoint]
         return SampleGate(
             ranges={n: m.range(n) for n in names},
-            required=tuple(m.required),
+            required=m.required_signals(),
             stuck_signals=tuple(m.stuck_signals),
             stuck_samples=m.stuck_samples,
             stale_s=m.stale_s,

@@ -13,6 +13,7 @@ sim_core.units):
 | `td_torque_nm` | SurfaceTorque | kN·m → N·m |
 | `wob_n` | WOB | kN → N |
 | `imu_phi, imu_theta, imu_psi` (body in {Ic}) | Inclination, Azimuth, ToolFace / MagneticToolFace | `attitude_from_tool_face`: θ, ψ from the tool axis, φ from the bend's tool face (magnetic below `magnetic_below_inc_rad`, gravity above), unwrapped next to the roll the top drive predicts |
+| `imu_phi, imu_theta, imu_psi`, `acc_b`, `mag_b` (`attitude: raw`) | AccelerometerX/Y/Z (g), MagnetometerX/Y/Z (T) | `sensors.attitude_from_vectors` (TRIAD, gravity first, the scenario's magnetic dip and declination), as the simulated IMU does it; φ unwrapped next to the top drive's prediction; `acc_b` in g and `mag_b` scaled to a unit field, as the twin's IMU gives them |
 
 The emulator goes the other way (`SignalEncoder`, with `tool_faces`): BitDepth from the
 encoder less the compression, HoleDepth the deepest bit so far, InstantaneousROP the hole
@@ -27,12 +28,21 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from server.riglink.signals import REQUIRED, SIGNALS, canonical_unit
+from server.riglink.signals import (
+    ACCELEROMETER,
+    ANGLES,
+    MAGNETOMETER,
+    RAW_IMU,
+    REQUIRED,
+    SIGNALS,
+    canonical_unit,
+)
 from sim_core.frames import (
     BEND_BODY,
     inclination_azimuth,
@@ -43,7 +53,7 @@ from sim_core.frames import (
     unwrap_near,
 )
 from sim_core.guidance import bend_direction_from_tool_face, tool_face_gravity, tool_face_magnetic
-from sim_core.sensors import Measurement
+from sim_core.sensors import Measurement, attitude_from_vectors, vectors_from_attitude
 from sim_core.units import RPM_TO_RAD_S, TO_SI, same_dimension
 
 
@@ -79,6 +89,12 @@ class RigMapping(BaseModel):
         default_factory=dict, description="twin signal → WITS0 record+item code, e.g. '0116'"
     )
     required: tuple[str, ...] = Field(REQUIRED, description="signals the rig must give")
+    attitude: Literal["angles", "raw"] = Field(
+        "angles",
+        description="the downhole tool reports its attitude as angles (Inclination, Azimuth, "
+        "tool faces) or as its raw accelerometer and magnetometer (AccelerometerX/Y/Z, "
+        "MagnetometerX/Y/Z, body frame)",
+    )
     depth_datum_m: float = Field(
         0.0, description="measured depth (from the rig's datum, e.g. RKB) where the bit tags rock"
     )
@@ -116,6 +132,13 @@ class RigMapping(BaseModel):
             if not same_dimension(u, SIGNALS[sig].si_unit):
                 raise ValueError(f"{sig}: unit '{unit}' is not a unit of {SIGNALS[sig].si_unit}")
         return v
+
+    def required_signals(self) -> tuple[str, ...]:
+        """What each sample must hold: `required`, with the angles swapped for the raw sensors
+        when `attitude` is raw."""
+        if self.attitude == "angles":
+            return tuple(self.required)
+        return tuple(n for n in self.required if n not in ANGLES) + RAW_IMU
 
     def rig_name(self, signal: str) -> str:
         return self.names.get(signal, signal)
@@ -190,10 +213,19 @@ def attitude_from_tool_face(
 class SampleConverter:
     """Rig signals (SI, D-WIS names) → Measurement, one sample after another (see the table)."""
 
-    def __init__(self, mapping: RigMapping, k_wc_n_m: float, k_hm_m_s_per_rpm: float):
+    def __init__(
+        self,
+        mapping: RigMapping,
+        k_wc_n_m: float,
+        k_hm_m_s_per_rpm: float,
+        mag_ref_c: np.ndarray | None = None,
+    ):
+        """`mag_ref_c`: the Earth field's direction in {Ic} (`sensors.magnetic_reference_c` of
+        the scenario's dip and declination), for a tool that reports raw vectors."""
         self.map = mapping
         self.k_wc = k_wc_n_m
         self.k_hm = k_hm_m_s_per_rpm
+        self.mag_ref_c = mag_ref_c
         self.reset()
 
     def reset(self) -> None:
@@ -240,7 +272,12 @@ class SampleConverter:
         hm_rpm = (hm - self.last_hm) / dt / self.k_hm if dt > 0 else 0.0
         self.td_angle += dt * 0.5 * (rpm + self.last_rpm) * RPM_TO_RAD_S
         phi_pred = self.phi + dt * rpm * RPM_TO_RAD_S
-        phi, theta, psi = self._roll_attitude(v, phi_pred)
+        acc = mag = None
+        if self.map.attitude == "raw":
+            acc, mag = raw_vectors(v)
+            phi, theta, psi = self.raw_attitude(acc, mag, phi_pred)
+        else:
+            phi, theta, psi = self._roll_attitude(v, phi_pred)
         self.phi = phi
         self.last_t, self.last_hm, self.last_rpm = t_rig, hm, rpm
         return RigMeasurement(
@@ -254,9 +291,32 @@ class SampleConverter:
             imu_phi=phi,
             imu_theta=theta,
             imu_psi=psi,
+            acc_b=acc,
+            mag_b=mag,
             utc_s=t_rig,
             rig=dict(v),
         )
+
+    def raw_attitude(
+        self, acc_b: np.ndarray, mag_b: np.ndarray, phi_near: float
+    ) -> tuple[float, float, float]:
+        """Body (φ, θ, ψ) in {Ic}, rad, from raw vectors (TRIAD), φ on the turn nearest
+        `phi_near`. ValueError without the magnetic reference or for degenerate vectors."""
+        if self.mag_ref_c is None:
+            raise ValueError("raw accelerometer and magnetometer need the magnetic reference")
+        phi, theta, psi = attitude_from_vectors(acc_b, mag_b, self.mag_ref_c)
+        if not all(math.isfinite(a) for a in (phi, theta, psi)):
+            raise ValueError("the accelerometer and magnetometer give no attitude")
+        return unwrap_near(phi, phi_near), theta, psi
+
+
+def raw_vectors(v: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The accelerometer (g) and magnetometer (scaled to a unit field) vectors of a sample's
+    raw signals (SI by D-WIS-like name), body frame."""
+    acc = np.array([v[n] for n in ACCELEROMETER], dtype=float)
+    mag = np.array([v[n] for n in MAGNETOMETER], dtype=float)
+    norm = float(np.linalg.norm(mag))
+    return acc, mag / norm if norm > 0 else mag
 
 
 class SignalEncoder:
@@ -264,16 +324,26 @@ class SignalEncoder:
 
     ROP_WINDOW_S = 1.0
 
-    def __init__(self, mapping: RigMapping, k_wc_n_m: float):
+    EARTH_FIELD_T = 50e-6  # total field the raw magnetometer reads (its unit field × this)
+
+    def __init__(self, mapping: RigMapping, k_wc_n_m: float, mag_ref_c: np.ndarray | None = None):
+        """`mag_ref_c` (the Earth field in {Ic}) is needed for `attitude: raw` only."""
         self.map = mapping
         self.k_wc = k_wc_n_m
+        self.mag_ref_c = mag_ref_c
         self.hole_md = -math.inf
         self.history: deque[tuple[float, float]] = deque()
         self.phi_prev = 0.0
 
-    def signals(self, t_s: float, m: dict[str, float]) -> dict[str, float]:
+    def signals(
+        self, t_s: float, m: dict[str, float], raw: tuple | None = None
+    ) -> dict[str, float]:
         """Measurement fields (t_s sim time; hm_pos_m, td_rpm, td_torque_nm, wob_n, imu_*) → SI
-        values by D-WIS name. Non-finite inputs pass through as nan (a faulty sensor)."""
+        values by D-WIS name. Non-finite inputs pass through as nan (a faulty sensor).
+
+        `attitude: raw`: the tool's raw sensors instead of its angles — `raw` (acc in g, mag in
+        unit field, body frame: the simulated IMU's own readings), or without them the vectors
+        of the measured attitude (`sensors.vectors_from_attitude`)."""
         mp = self.map
         wob = m["wob_n"]
         bit_md = m["hm_pos_m"] - (max(0.0, wob) if math.isfinite(wob) else 0.0) / self.k_wc
@@ -285,7 +355,6 @@ class SignalEncoder:
             self.history.popleft()
         t_old, h_old = self.history[0]
         rop = (hole - h_old) / (t_s - t_old) if t_s > t_old else 0.0
-        inc, az, gtf, mtf = tool_faces(m["imu_phi"], m["imu_theta"], m["imu_psi"])
         out = {
             "BitDepth": mp.depth_datum_m + bit_md,
             "HoleDepth": mp.depth_datum_m + hole,
@@ -295,10 +364,24 @@ class SignalEncoder:
             "WOB": wob,
             "SurfaceTorque": m["td_torque_nm"],
             "SurfaceRPM": m["td_rpm"],
-            "Inclination": inc,
-            "Azimuth": az,
-            "MagneticToolFace": mtf,
         }
+        if mp.attitude == "raw":
+            out.update(self._raw(m, raw))
+            return out
+        inc, az, gtf, mtf = tool_faces(m["imu_phi"], m["imu_theta"], m["imu_psi"])
+        out.update(Inclination=inc, Azimuth=az, MagneticToolFace=mtf)
         if math.isfinite(gtf):
             out["ToolFace"] = gtf
+        return out
+
+    def _raw(self, m: dict[str, float], raw: tuple | None) -> dict[str, float]:
+        if raw is None or raw[0] is None or raw[1] is None:
+            if self.mag_ref_c is None:
+                raise ValueError("attitude: raw needs the magnetic reference")
+            raw = vectors_from_attitude(m["imu_phi"], m["imu_theta"], m["imu_psi"], self.mag_ref_c)
+        acc, mag = (np.asarray(x, dtype=float) for x in raw)
+        out = {n: float(a) for n, a in zip(ACCELEROMETER, acc, strict=True)}
+        out.update(
+            {n: float(b) * self.EARTH_FIELD_T for n, b in zip(MAGNETOMETER, mag, strict=True)}
+        )
         return out

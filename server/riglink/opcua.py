@@ -35,7 +35,7 @@ from asyncua import Client, Server, ua
 
 from server.riglink.link import RigLink
 from server.riglink.mapping import MappingError, RigMapping, unit_factor
-from server.riglink.signals import SETPOINTS, SIGNALS, canonical_unit
+from server.riglink.signals import ANGLES, RAW_IMU, SETPOINTS, SIGNALS, canonical_unit
 from sim_core.units import same_dimension
 
 log = logging.getLogger("drilltwin.riglink.opcua")
@@ -107,7 +107,7 @@ def resolve(
     out: dict[str, tuple[NodeInfo, str]] = {}
     problems: list[str] = []
     for sig, spec in SIGNALS.items():
-        needed = sig in mapping.required or (spec.setpoint and control)
+        needed = sig in mapping.required_signals() or (spec.setpoint and control)
         if spec.setpoint and not control:
             needed = False
         name = mapping.rig_name(sig)
@@ -302,7 +302,7 @@ class OpcUaRigServer:
 
     kind = "signals"
     needs_change = True  # subscribers hear a write only when value or source time changes
-    GROUPS = {"Downhole": ("Inclination", "Azimuth", "ToolFace", "MagneticToolFace")}
+    GROUPS = {"Downhole": ANGLES + RAW_IMU}
 
     def __init__(
         self,

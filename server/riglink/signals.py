@@ -5,9 +5,12 @@ not the twin's sensor record (hoisting-encoder position, IMU Euler angles in {Ic
 conversion between the two lives in `mapping.py`. Names follow the D-WIS vocabulary where it has
 one (WOB, SurfaceRPM, SurfaceTorque, BitDepth, HoleDepth, HookPosition, InstantaneousROP,
 HookLoad, SurfaceRPMSetPoint, TopOfStringVelocitySetPoint); the downhole tool's angles are
-Inclination, Azimuth, ToolFace (gravity) and MagneticToolFace.
+Inclination, Azimuth, ToolFace (gravity) and MagneticToolFace — or, from a tool that reports
+its raw sensors instead (`RigMapping.attitude: raw`), AccelerometerX/Y/Z and MagnetometerX/Y/Z
+in the tool's body frame.
 
-Inside the links every value is SI (m, m/s, N, N·m, rad; rotary speed in RPM, as in the twin).
+Inside the links every value is SI (m, m/s, N, N·m, rad, T; rotary speed in RPM and
+acceleration in g, as in the twin).
 """
 
 from __future__ import annotations
@@ -46,6 +49,14 @@ SIGNALS: dict[str, Signal] = {
         Signal("Azimuth", "rad", "deg", "0715", -TWO_PI, TWO_PI, "tool axis from north, clockwise"),
         Signal("MagneticToolFace", "rad", "deg", "0716", -TWO_PI, TWO_PI, "bend from north side"),
         Signal("ToolFace", "rad", "deg", "0717", -TWO_PI, TWO_PI, "bend from high side (gravity)"),
+        *(
+            Signal(f"Accelerometer{a}", "g", "g", None, -20.0, 20.0, f"tool body {a}, gravity")
+            for a in "XYZ"
+        ),
+        *(
+            Signal(f"Magnetometer{a}", "T", "nT", None, -1e-3, 1e-3, f"tool body {a}, Earth field")
+            for a in "XYZ"
+        ),
         Signal(
             "SurfaceRPMSetPoint",
             "rpm",
@@ -73,6 +84,10 @@ SETPOINTS = tuple(n for n, s in SIGNALS.items() if s.setpoint)
 # What a rig must give for the twin to run on it (one of the depth sources and a tool face
 # are checked separately in mapping.RigMapping).
 REQUIRED = ("BitDepth", "WOB", "SurfaceRPM", "SurfaceTorque", "Inclination", "Azimuth")
+ANGLES = ("Inclination", "Azimuth", "ToolFace", "MagneticToolFace")  # a tool's computed attitude
+ACCELEROMETER = ("AccelerometerX", "AccelerometerY", "AccelerometerZ")
+MAGNETOMETER = ("MagnetometerX", "MagnetometerY", "MagnetometerZ")
+RAW_IMU = ACCELEROMETER + MAGNETOMETER  # a tool's raw sensors, body frame
 WITS_DATE = ("0105", "0705")  # YYMMDD (or YYYYMMDD)
 WITS_TIME = ("0106", "0706")  # HHMMSS, optionally with a fraction of a second
 

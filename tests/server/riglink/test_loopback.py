@@ -183,3 +183,82 @@ def test_json_over_udp():
             assert st.protocol == "json-udp" and st.rejected == 0 and st.accepted >= 20
     finally:
         link.stop()
+
+
+@pytest.mark.parametrize("protocol", ["opcua", "json"])
+def test_a_tool_reporting_raw_accelerometer_and_magnetometer(protocol, tmp_path):
+    """`emulate-rig --raw-imu` serves the physical IMU's raw vectors instead of the angles
+    (OPC UA: no Inclination/Azimuth/tool-face nodes at all); the link maps them (OPC UA by
+    name with `attitude: raw`, JSON by field), computes the attitude as the simulated IMU does
+    (TRIAD) — the very angles the emulator's twin measured — and hands the vectors on."""
+    from server.riglink.mapping import RigMapping
+
+    sc = load_scenario(SCENARIOS / "s3-physical-imu.yaml")
+    log = tmp_path / "truth.jsonl"
+    args = ["--speed", SPEED, "--scenario", str(SCENARIOS / "s3-physical-imu.yaml"), "--raw-imu"]
+    with EmulatorProcess(protocol, *args, truth_log=log) as emu:
+        mapping = RigMapping(attitude="raw") if protocol == "opcua" else None
+        link = open_link(emu.url, sc, mapping)
+        link.start(wait_s=15)
+        try:
+            link.reset(wait_s=15)
+            got = []
+            t_end = time.monotonic() + 3.0
+            while time.monotonic() < t_end:
+                got += link.poll()
+                time.sleep(0.05)
+            truth = _truth_log(log)
+            matched = 0
+            for m in got:
+                rec = truth.get(round(m.utc_s, 3))
+                if rec is None:
+                    continue
+                matched += 1
+                sent = rec["sent"]
+                if protocol == "opcua":
+                    assert (
+                        "Inclination" not in rec["signals"] and "AccelerometerX" in rec["signals"]
+                    )
+                acc, mag = (np.array(v) for v in rec["raw"])  # what the emulator's IMU read
+                assert np.allclose(m.acc_b, acc, rtol=0, atol=1e-9)  # in g
+                if protocol == "opcua":  # in nT on the wire: scaled to a unit field
+                    mag = mag / np.linalg.norm(mag)
+                assert np.allclose(m.mag_b, mag, rtol=0, atol=1e-9)
+                assert m.imu_theta == pytest.approx(sent["imu_theta"], abs=1e-6)
+                assert m.imu_psi == pytest.approx(sent["imu_psi"], abs=1e-6)
+                assert abs(wrap_to_pi(m.imu_phi - sent["imu_phi"])) < 1e-6
+                inc, _ = inclination_azimuth(body_axis_i(m.imu_theta, m.imu_psi))
+                assert abs(inc - rec["truth"]["inc_rad"]) < _tilt_tolerance(sc)
+            assert matched >= 30, f"only {matched} of {len(got)} samples matched"
+            st = link.status()
+            assert st.rejected == 0 and st.dropped == 0
+            twin = Twin(sc, source=link)  # the twin's EKF runs on them
+            frames = [twin.step() for _ in range(10)]
+            assert all(f.truth is None and math.isfinite(f.est_inc_rad) for f in frames)
+        finally:
+            link.stop()
+
+
+def test_opcua_raw_mapping_names_a_missing_raw_signal():
+    """A rig mapped `attitude: raw` that lacks a magnetometer axis: a clear start-up error."""
+    from server.riglink.mapping import MappingError, RigMapping
+    from server.riglink.opcua import NodeInfo, resolve
+
+    mapping = RigMapping(attitude="raw")
+    names = ["BitDepth", "WOB", "SurfaceRPM", "SurfaceTorque", "AccelerometerX"]
+    names += ["AccelerometerY", "AccelerometerZ", "MagnetometerX", "MagnetometerY"]
+    units = {"BitDepth": "m", "WOB": "kN", "SurfaceRPM": "rpm", "SurfaceTorque": "kN.m"}
+    catalog = [
+        NodeInfo(
+            path=f"Rig/{n}",
+            name=n,
+            node=None,
+            unit=units.get(n, "nT" if "Mag" in n else "g"),
+            readable=True,
+            writable=False,
+            numeric=True,
+        )
+        for n in names
+    ]
+    with pytest.raises(MappingError, match="MagnetometerZ"):
+        resolve(catalog, mapping, control=False)
