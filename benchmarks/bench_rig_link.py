@@ -1,100 +1,163 @@
-"""Rig-link latency and CPU: sample sent by `drilltwin emulate-rig` → accepted by the link.
+"""Rig-link latency to the display and server CPU: `emulate-rig` → `serve --rig` → live feed.
 
-    python benchmarks/bench_rig_link.py [--seconds 20] [--speed 1] [--protocols opcua wits0 json]
+    python benchmarks/bench_rig_link.py [--seconds 15] [--rates 10 100] [--protocols opcua wits0 json]
 
-For each protocol the emulator runs in a child process at real time × `--speed` (×1 = 10 Hz,
-×10 = 100 Hz); the link runs in this process. Latency = the wall clock when the link accepted a
-sample minus the wall clock when the emulator sent it: the rig clock runs at × speed from the
-emulator's start (read from its truth log), so a sample stamped `utc` left at
-`start + (utc − start)/speed`; both processes read the same machine clock. CPU = process CPU time over wall time, for this process
-(the link's I/O thread; the main thread sleeps) and for the emulator (its twin, encoding and
-server). Figures are from a shared machine: read them as orders of magnitude.
+For each protocol and sample rate, `drilltwin emulate-rig` runs in one process (10 samples/s at
+×1; 100 samples/s at ×10, its rig clock then running ten times as fast) and `drilltwin serve
+--rig URL` (with the 3-D view) in another; this process reads the live feed (/api/feed, what
+the rig-floor page reads). Latency = the wall clock when a live state arrived here minus the
+wall clock when the emulator sent the sample its Frame was made from (matched by WOB and string
+position in the emulator's truth log; the rig clock runs at × speed from the emulator's start,
+so a sample stamped `utc` left at `start + (utc − start)/speed`; all processes read the same
+machine clock). It includes the server's loop period (the feed publishes at 20 Hz). Server CPU
+= the serve process's CPU time (all threads: link, session, scene, web) over wall time, and the
+emulator's likewise. Figures are from a shared machine: read them as orders of magnitude.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
+
+import httpx
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from server.riglink.connect import open_link  # noqa: E402
-from server.riglink.testing import EmulatorProcess  # noqa: E402
-from sim_core.config import load_scenario  # noqa: E402
+from server.riglink.testing import EmulatorProcess, free_port  # noqa: E402
 
 
 def _proc_cpu_s(pid: int) -> float:
     """utime + stime of a process, s (Linux /proc)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    import os
-
-    tick = os.sysconf("SC_CLK_TCK")
-    return (int(fields[11]) + int(fields[12])) / tick
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _pct(xs: list[float], q: float) -> float:
+def _pct(xs: list[float], q: int) -> float:
     return statistics.quantiles(xs, n=100)[q - 1] if len(xs) >= 2 else float("nan")
 
 
-def bench(protocol: str, seconds: float, speed: float) -> dict:
-    sc = load_scenario(ROOT / "scenarios" / "s3-competition-noisy.yaml")
-    rx: list[tuple[float, float]] = []  # (wall when accepted, rig time)
-    log = Path(tempfile.mkdtemp()) / "truth.jsonl"
-    with EmulatorProcess(protocol, "--speed", f"{speed:g}", truth_log=log) as emu:
-        link = open_link(emu.url, sc)
-        link.listeners.append(lambda m: rx.append((time.time(), m.utc_s)))
-        link.start(wait_s=20)
+def _key(wob: float, hm: float) -> tuple[float, float]:
+    return round(wob, 6), round(hm, 6)
+
+
+def _feed(url: str, out: list, stop: threading.Event) -> None:
+    """(arrival wall time, frame) of each live state until `stop`."""
+    try:
+        with httpx.stream("GET", url, timeout=httpx.Timeout(10, read=30)) as r:
+            for line in r.iter_lines():
+                if stop.is_set():
+                    return
+                if line.startswith("data: "):
+                    st = json.loads(line[6:])
+                    if st and st.get("frame"):
+                        out.append((time.time(), st["frame"]))
+    except httpx.HTTPError:
+        return
+
+
+def _wait_state(base: str, timeout: float) -> dict:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
         try:
-            link.reset(wait_s=30)
-            first = json.loads(log.read_text().splitlines()[0])
-            start = first["utc_s"] - first["t_s"]
-            time.sleep(1.0)  # settle
-            rx.clear()
-            c0, e0, w0 = time.process_time(), _proc_cpu_s(emu.proc.pid), time.monotonic()
+            st = httpx.get(base + "/api/state", timeout=3).json()
+            if st.get("frame"):
+                return st
+        except (httpx.HTTPError, ValueError):
+            pass
+        time.sleep(0.2)
+    raise RuntimeError("serve --rig did not come up")
+
+
+def bench(protocol: str, rate_hz: float, seconds: float) -> dict:
+    speed = rate_hz / 10.0
+    log = Path(tempfile.mkdtemp()) / "truth.jsonl"
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    with EmulatorProcess(protocol, "--speed", f"{speed:g}", truth_log=log) as emu:
+        cmd = [sys.executable, "-m", "server.cli", "serve", "--rig", emu.url, "--port", str(port)]
+        srv = subprocess.Popen(
+            [*cmd, "--viser-port", str(free_port())],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        )
+        got: list = []
+        stop = threading.Event()
+        reader = threading.Thread(target=_feed, args=(base + "/api/feed", got, stop), daemon=True)
+        try:
+            _wait_state(base, 120)
+            reader.start()
+            time.sleep(2.0)  # settle
+            got.clear()
+            s0, e0, w0 = _proc_cpu_s(srv.pid), _proc_cpu_s(emu.proc.pid), time.monotonic()
             time.sleep(seconds)
-            c1, e1, w1 = time.process_time(), _proc_cpu_s(emu.proc.pid), time.monotonic()
-            st = link.status()
+            s1, e1, w1 = _proc_cpu_s(srv.pid), _proc_cpu_s(emu.proc.pid), time.monotonic()
+            status = httpx.get(base + "/api/state", timeout=5).json()["status"]
         finally:
-            link.stop()
+            stop.set()
+            srv.terminate()
+            srv.wait(20)
+            reader.join(10)
+        recs = [json.loads(line) for line in log.read_text().splitlines()]
+    start = recs[0]["utc_s"] - recs[0]["t_s"]
+    sent_at = {
+        _key(r["sent"]["wob_n"], r["sent"]["hm_pos_m"]): start + (r["utc_s"] - start) / speed
+        for r in recs
+    }
+    ms = []
+    for t_rx, f in got:
+        t_sent = sent_at.get(_key(f["wob_n"], f["hm_pos_m"]))
+        if t_sent is not None:
+            ms.append(1000.0 * (t_rx - t_sent))
     wall = w1 - w0
-    ms = [1000.0 * (t_rx - (start + (utc - start) / speed)) for t_rx, utc in rx]
+    mirror = status["mirror"]
     return {
         "protocol": protocol,
-        "samples": len(ms),
-        "rate_hz": len(ms) / wall,
+        "rate": rate_hz,
+        "states": len(got),
+        "matched": len(ms),
         "p50_ms": statistics.median(ms) if ms else float("nan"),
         "p95_ms": _pct(ms, 95),
-        "link_cpu_pct": 100.0 * (c1 - c0) / wall,
+        "server_cpu_pct": 100.0 * (s1 - s0) / wall,
         "emulator_cpu_pct": 100.0 * (e1 - e0) / wall,
-        "rejected": st.rejected,
-        "dropped": st.dropped,
+        "link_rate": mirror["rate_hz"],
+        "rejected": mirror["rejected"],
+        "dropped": mirror["dropped"],
     }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=20.0)
-    ap.add_argument("--speed", type=float, default=1.0, help="×1 = 10 samples/s, ×10 = 100")
+    ap.add_argument("--seconds", type=float, default=15.0)
+    ap.add_argument("--rates", type=float, nargs="+", default=[10.0, 100.0], help="samples/s")
     ap.add_argument("--protocols", nargs="+", default=["opcua", "wits0", "json"])
     args = ap.parse_args()
-    print(f"rig link, sample → accepted, {10 * args.speed:g} samples/s, {args.seconds:g} s each")
+    print(f"rig sample → live feed (the display), {args.seconds:g} s each")
     print(
-        f"{'protocol':<9} {'samples':>7} {'rate/s':>7} {'p50 ms':>7} {'p95 ms':>7} "
-        f"{'link CPU %':>10} {'emulator CPU %':>14} {'rejected':>8} {'dropped':>7}"
+        f"{'protocol':<9} {'rate/s':>6} {'link/s':>6} {'states':>6} {'matched':>7} "
+        f"{'p50 ms':>7} {'p95 ms':>7} {'server CPU %':>12} {'emulator CPU %':>14} "
+        f"{'rejected':>8} {'dropped':>7}"
     )
-    for p in args.protocols:
-        r = bench(p, args.seconds, args.speed)
-        print(
-            f"{r['protocol']:<9} {r['samples']:>7} {r['rate_hz']:>7.1f} {r['p50_ms']:>7.2f} "
-            f"{r['p95_ms']:>7.2f} {r['link_cpu_pct']:>10.1f} {r['emulator_cpu_pct']:>14.1f} "
-            f"{r['rejected']:>8} {r['dropped']:>7}"
-        )
+    for rate in args.rates:
+        for p in args.protocols:
+            r = bench(p, rate, args.seconds)
+            print(
+                f"{r['protocol']:<9} {r['rate']:>6.0f} {r['link_rate']:>6.1f} {r['states']:>6} "
+                f"{r['matched']:>7} {r['p50_ms']:>7.1f} {r['p95_ms']:>7.1f} "
+                f"{r['server_cpu_pct']:>12.1f} {r['emulator_cpu_pct']:>14.1f} "
+                f"{r['rejected']:>8} {r['dropped']:>7}",
+                flush=True,
+            )
+    print(f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":

@@ -436,10 +436,20 @@ class Session:
         self._measure_speed(now)
         if self.state == "finished" and self.loop:
             dirty |= self._maybe_loop(now)
-        if frames or dirty or time.time() - self._last_pub_wall > 1.0:
+        if frames or dirty or self._link_changed() or time.time() - self._last_pub_wall > 1.0:
             self._publish()
         if frames or dirty:
             self._scene_call("update", frames, self.record, self.latest["status"])
+
+    def _link_changed(self) -> bool:
+        """Mirror mode: the link connected, went stale or was lost since the state last
+        published (the display shows a link's alarm at once, not at the next 1 s refresh)."""
+        if self.link is None:
+            return False
+        st = self.link.status()
+        shown = self._status.get("mirror") or {}
+        now = (st.connected, st.stale, st.lost)
+        return now != (shown.get("connected"), shown.get("stale"), shown.get("lost"))
 
     def _end_run_on_error(self, exc: BaseException) -> None:
         """A run raised (stepping, recording, publishing, looping): that run ends in the

@@ -64,6 +64,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     e.add_argument("--truth-log", help="write what was sent and the simulated truth (JSON lines)")
     e.add_argument("--duration", type=float, help="stop after this many seconds of wall time")
+    e.add_argument(
+        "--clock-origin",
+        type=float,
+        metavar="UTC_S",
+        help="the rig clock reads origin + speed × (wall − origin), UNIX s (default: the start, "
+        "so at ×1 the wall clock); give the same origin to a restarted emulator and its clock "
+        "goes on from where it was, as a restarted rig's does",
+    )
     e.set_defaults(func=main)
     return e
 
@@ -96,10 +104,8 @@ def _scenario(args):
 def _publisher(args, mapping, port: int):
     if args.protocol == "opcua":
         from server.riglink.opcua import OpcUaRigServer
-        from server.riglink.signals import ANGLES
 
-        omit = ANGLES if mapping.attitude == "raw" else ()
-        return OpcUaRigServer(mapping, args.host, port, omit=omit)
+        return OpcUaRigServer(mapping, args.host, port)
     if args.protocol == "wits0":
         from server.riglink.wits0 import Wits0Server
 
@@ -142,6 +148,7 @@ def main(args: argparse.Namespace) -> int:
         faults=plan,
         mapping=mapping,
         truth_log=args.truth_log,
+        clock_origin=args.clock_origin,
     )
 
     def ready() -> None:

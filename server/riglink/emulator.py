@@ -5,8 +5,10 @@ against drilltwin as a virtual rig over real sockets.
 Each 0.1 s tick the emulator steps a `Twin` (sim_core.sources.SimulatedRig + the twin) and takes
 the Frame's measurement fields (what the rig's sensors read at that tick). Those go out as the
 protocol speaks: D-WIS signals for OPC UA and WITS0 (`mapping.SignalEncoder`), Measurement JSON
-lines for the JSON link. The sample's time is the rig clock: the wall-clock UTC when the emulator
-started plus the simulated time (so at ×1 it is the wall clock).
+lines for the JSON link. The sample's time is the rig clock: `clock_origin + speed × (wall −
+clock_origin)` at the tick (the origin defaults to the emulator's start, so at ×1 it is the wall
+clock); an emulator restarted with the same origin goes on with the same clock, as a restarted
+rig does, instead of going back to the wall clock.
 
 Faults (`FAULTS`), in turn, one every `fault_every` samples sent (a dropout pauses the count):
 - `dropout`: nothing is sent for `dropout_s` of wall time (the link must raise its stale alarm);
@@ -80,6 +82,7 @@ class RigEmulator:
         truth_log: str | Path | None = None,
         dropout_s: float = 3.0,
         stuck_samples: int = 15,
+        clock_origin: float | None = None,
     ):
         self.sc = scenario
         self.pub = publisher
@@ -93,6 +96,7 @@ class RigEmulator:
         self.truth_log = Path(truth_log) if truth_log else None
         self.dropout_s = dropout_s
         self.stuck_samples = stuck_samples
+        self.clock_origin = clock_origin
         self.stop_event = asyncio.Event()
         self.counts: dict[str, int] = {}
         self._held: Any = None  # a sample held back for out_of_order
@@ -168,7 +172,9 @@ class RigEmulator:
         if on_ready is not None:
             on_ready()
         log = self.truth_log.open("w") if self.truth_log else None
-        utc0 = time.time()
+        now = time.time()
+        origin = now if self.clock_origin is None else min(self.clock_origin, now)
+        utc0 = origin + self.speed * (now - origin)  # the rig clock at this start
         wall0 = time.monotonic()
         k = 0  # samples so far
         n_sent = 0  # samples outside dropouts: the fault schedule's clock

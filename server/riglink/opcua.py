@@ -350,8 +350,9 @@ class OpcUaRigServer:
         folders = {}
         for f in ("Surface", "Downhole", "SetPoints"):
             folders[f] = await rig.add_object(nid(f"DrillingRig.{f}"), ua.QualifiedName(f, idx))
+        unserved = RAW_IMU if self.map.attitude == "angles" else ANGLES
         for sig, spec in SIGNALS.items():
-            if sig in self.omit:
+            if sig in self.omit or sig in unserved:  # a tool reports angles or raw vectors
                 continue
             folder = "SetPoints" if spec.setpoint else "Surface"
             for g, members in self.GROUPS.items():

@@ -3,8 +3,10 @@
     with EmulatorProcess("wits0", "--speed", "2") as emu:
         link = Wits0Link(emu.url, ...)
 
-`kill()` ends it the hard way (SIGKILL), `restart()` starts it again on the same port; leaving
-the block always stops it.
+`kill()` ends it the hard way (SIGKILL), `restart()` (or `start()` again) starts it again on the
+same port with the same rig clock (`--clock-origin` of the first start: a restarted rig's clock
+goes on, it does not jump back to the wall clock when the emulator runs faster than real time);
+leaving the block always stops it.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class EmulatorProcess:
         self.startup_s = startup_s
         self.proc: subprocess.Popen | None = None
         self.url = ""
+        self.clock_origin: float | None = None  # UNIX s, set at the first start
 
     def start(self) -> EmulatorProcess:
         cmd = [
@@ -57,6 +60,9 @@ class EmulatorProcess:
         ]
         if self.truth_log is not None:
             cmd += ["--truth-log", str(self.truth_log)]
+        if self.clock_origin is None:
+            self.clock_origin = time.time()
+        cmd += ["--clock-origin", repr(self.clock_origin)]
         self.proc = subprocess.Popen(
             cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env=dict(os.environ)
         )

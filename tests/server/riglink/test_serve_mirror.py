@@ -93,10 +93,16 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
             assert st is not None, "serve --rig did not come up"
             assert st["status"]["source"] == f"rig {emu.url}"
             assert st["status"]["mirror"]["connected"] and st["frame"]["truth"] is None
-            time.sleep(6.0)
-            page = _get(base + "/api/frames?since=-1&limit=1000")
+            _, page = wait_until(
+                lambda: (
+                    (p := _get(base + "/api/frames?since=-1&limit=1000"))
+                    and len(p["frames"]) >= 80
+                    and p
+                ),
+                60,
+            )
+            assert page is not None, "fewer than 80 mirrored Frames in 60 s"
             frames = page["frames"]
-            assert len(frames) >= 80
             # the display agrees with the emulator's truth
             truth = _truth(log)
             tol_inc = math.sqrt(3) * (abs(sc.noise.acc_bias) + 4 * sc.noise.acc_noise)
@@ -152,7 +158,14 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
             )
             assert t_back is not None and t_back <= 10.0, t_back
             recording = st["status"]["recording"]
-            time.sleep(2.0)
+            n_back = st["status"]["tick"]
+            _, st = wait_until(  # the rig's samples after the reconnect are recorded too
+                lambda: (
+                    (s := _get(base + "/api/state")) and s["status"]["tick"] > n_back + 20 and s
+                ),
+                30,
+            )
+            assert st is not None
             t_kill = time.time()
             os.kill(srv.pid, signal.SIGKILL)
             srv.wait(10)
