@@ -17,7 +17,9 @@ def add_parsers(subparsers) -> None:
     """Add `replay` and `export` to the drilltwin command line."""
 
     r = subparsers.add_parser(
-        "replay", help="play a recording back through the rig-floor page and the 3-D view"
+        "replay",
+        help="play a recording back through the rig-floor page and the 3-D view (pause, "
+        "speed and seek, also over REST)",
     )
     r.add_argument("file", help="recording (.sqlite)")
     r.add_argument("--speed", type=float, default=1.0, help="real time × speed (default 1)")

@@ -159,9 +159,12 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
             assert t_back is not None and t_back <= 10.0, t_back
             recording = st["status"]["recording"]
             n_back = st["status"]["tick"]
-            _, st = wait_until(  # the rig's samples after the reconnect are recorded too
+            # the Frames after the reconnect are being committed: kill -9 in mid-stream
+            _, st = wait_until(
                 lambda: (
-                    (s := _get(base + "/api/state")) and s["status"]["tick"] > n_back + 20 and s
+                    (s := _get(base + "/api/state"))
+                    and s["status"]["recorder"]["frames"] > n_back + 20
+                    and s
                 ),
                 30,
             )
@@ -177,8 +180,17 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
         assert rec.integrity_ok() and rec.info.source == f"rig {emu.url}"
         last = rec.con.execute("SELECT max(wall_utc_s) FROM frames").fetchone()[0]
         assert t_kill - last <= 1.0, t_kill - last
-        assert rec.count("samples") >= rec.count("frames") // 2 - 5  # 10 Hz rig, 10 Hz twin
         mirrored = list(rec.frames())
+        # every sample a tick used is in the recording (a sample is queued before its tick's
+        # Frame), from the first one recorded on (the run starts on samples heard before)
+        recorded = {(round(m.wob_n, 6), round(m.hm_pos_m, 6)) for _, m in rec.samples()}
+        used = [(round(f.wob_n, 6), round(f.hm_pos_m, 6)) for f in mirrored]
+        start = next(k for k, u in enumerate(used) if u in recorded)
+        assert start < 50 and len(set(used[start:])) > 100
+        missing = [
+            f.t_s for f, u in zip(mirrored[start:], used[start:], strict=True) if u not in recorded
+        ]
+        assert not missing, f"{len(missing)} ticks' samples are not in the recording"
         # the same samples through a twin give the same guidance, tick for tick
         twin = Twin(mirror_scenario(rec.info.scenario), source=ReplaySource(rec, use="frames"))
         for f in mirrored[:300]:
