@@ -7,8 +7,8 @@ For each protocol and sample rate, `drilltwin emulate-rig` runs in one process (
 --rig URL` (with the 3-D view) in another; this process reads the live feed (/api/feed, what
 the rig-floor page reads). Latency = the wall clock when a live state arrived here minus the
 wall clock when the emulator sent the sample its Frame was made from (matched by WOB and string
-position in the emulator's truth log; the rig clock runs at × speed from the emulator's start,
-so a sample stamped `utc` left at `start + (utc − start)/speed`; all processes read the same
+position in the emulator's truth log; the rig clock reads `origin + speed × (wall − origin)`,
+so a sample stamped `utc` left at `origin + (utc − origin)/speed`; all processes read the same
 machine clock). It includes the server's loop period (the feed publishes at 20 Hz). Server CPU
 = the serve process's CPU time (all threads: link, session, scene, web) over wall time, and the
 emulator's likewise. Figures are from a shared machine: read them as orders of magnitude.
@@ -108,9 +108,9 @@ def bench(protocol: str, rate_hz: float, seconds: float) -> dict:
             srv.wait(20)
             reader.join(10)
         recs = [json.loads(line) for line in log.read_text().splitlines()]
-    start = recs[0]["utc_s"] - recs[0]["t_s"]
+    origin = emu.clock_origin  # the rig clock reads origin + speed × (wall − origin)
     sent_at = {
-        _key(r["sent"]["wob_n"], r["sent"]["hm_pos_m"]): start + (r["utc_s"] - start) / speed
+        _key(r["sent"]["wob_n"], r["sent"]["hm_pos_m"]): origin + (r["utc_s"] - origin) / speed
         for r in recs
     }
     ms = []
@@ -130,6 +130,7 @@ def bench(protocol: str, rate_hz: float, seconds: float) -> dict:
         "server_cpu_pct": 100.0 * (s1 - s0) / wall,
         "emulator_cpu_pct": 100.0 * (e1 - e0) / wall,
         "link_rate": mirror["rate_hz"],
+        "connected": mirror["connected"],
         "rejected": mirror["rejected"],
         "dropped": mirror["dropped"],
     }
