@@ -35,6 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
+from sim_core.sym3 import sym3_parts
+
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(96)
 _SIGMA_FLOOR = 1e-9  # m
 
@@ -320,14 +322,7 @@ def target_hit(
         arc_length_m=c.arc_length_m,
         at_depth=at_depth,
         crossing_i=tuple(float(v) for v in c.point_i),
-        crossing_cov_i=(
-            float(cov[0, 0]),
-            float(cov[1, 1]),
-            float(cov[2, 2]),
-            float(cov[0, 1]),
-            float(cov[0, 2]),
-            float(cov[1, 2]),
-        ),
+        crossing_cov_i=tuple(float(v) for v in sym3_parts(cov)),
     )
 
 
