@@ -100,6 +100,7 @@ class Recorder:
         self.q: deque = deque()  # append and popleft are atomic: no lock per record
         self.written = {"frames": 0, "samples": 0}
         self.dropped = 0
+        self._drop_lock = threading.Lock()
         self.cpu_s = 0.0  # the writer thread's CPU time encoding and writing, s
         self.error: str | None = None
         self._in_flight: tuple[int, float] | None = None  # (records, oldest queued at)
@@ -145,11 +146,11 @@ class Recorder:
         self._put(("meta", key, 0.0, None, value))
 
     def _put(self, item: tuple) -> None:
-        if self.error is not None:  # the writer stopped: nothing more is recorded (alarmed)
-            self.dropped += 1
-            return
-        if len(self.q) >= self.max_queued:
-            self.dropped += 1
+        # the writer stopped (alarmed) or the queue is full: counted, under a lock (the session
+        # and the link's I/O thread both record)
+        if self.error is not None or len(self.q) >= self.max_queued:
+            with self._drop_lock:
+                self.dropped += 1
             return
         self.q.append((*item, time.monotonic()))
 
