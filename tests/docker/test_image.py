@@ -197,7 +197,9 @@ def container(docker_env, image):
     try:
         yield name
     finally:
-        _docker("rm", "-f", name, env=docker_env, check=False)
+        # vfs deletes the container's whole root file system: minutes on a loaded disk
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            _docker("rm", "-f", name, env=docker_env, timeout=600, check=False)
 
 
 def _inspect(name: str, env: dict, fmt: str) -> str:
