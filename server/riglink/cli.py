@@ -2,7 +2,7 @@
 
     drilltwin emulate-rig --protocol opcua|wits0|json [--port N] [--scenario F] [--seed S]
                           [--speed K] [--fault KIND ...] [--fault-every N] [--udp HOST:PORT]
-                          [--control]
+                          [--control] [--raw-imu]
 
 It prints the URL a link connects to (`drilltwin: rig emulator … serving URL`) and runs until
 interrupted (SIGINT/SIGTERM) or `--duration` seconds have passed.
@@ -53,6 +53,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     e.add_argument("--fault-every", type=int, default=50, help="samples between faults (50)")
     e.add_argument("--mapping", help="mapping YAML (names, units, datum) for the served signals")
     e.add_argument(
+        "--raw-imu",
+        action="store_true",
+        help="serve the downhole tool's raw accelerometer and magnetometer instead of "
+        "inclination, azimuth and tool faces (opcua: AccelerometerX/Y/Z, MagnetometerX/Y/Z; "
+        "json: acc_b, mag_b)",
+    )
+    e.add_argument(
         "--udp", metavar="HOST:PORT", help="json: also send every line to this UDP address"
     )
     e.add_argument("--truth-log", help="write what was sent and the simulated truth (JSON lines)")
@@ -62,6 +69,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="a client's set-points drive the rig (OPC UA set-point nodes writable; JSON command "
         "lines) instead of the emulator's own controller",
+    )
+    e.add_argument(
+        "--clock-origin",
+        type=float,
+        metavar="UTC_S",
+        help="the rig clock reads origin + speed × (wall − origin), UNIX s (default: the start, "
+        "so at ×1 the wall clock); give the same origin to a restarted emulator and its clock "
+        "goes on from where it was, as a restarted rig's does",
     )
     e.set_defaults(func=main)
     return e
@@ -123,6 +138,10 @@ def main(args: argparse.Namespace) -> int:
         return _fail("--udp: only with --protocol json")
     if args.control and args.protocol == "wits0":
         return _fail("--control: WITS0 is a one-way feed; use --protocol opcua or json")
+    if args.raw_imu and args.protocol == "wits0":
+        return _fail("--raw-imu: WITS0 has no items for raw sensors (use opcua or json)")
+    if args.raw_imu:
+        mapping = mapping.model_copy(update={"attitude": "raw"})
     port = args.port if args.port is not None else DEFAULT_PORTS[args.protocol]
     if not _port_free(args.host, port):
         return _fail(f"--port: {args.host}:{port} is already in use")
@@ -138,6 +157,7 @@ def main(args: argparse.Namespace) -> int:
         mapping=mapping,
         truth_log=args.truth_log,
         control=args.control,
+        clock_origin=args.clock_origin,
     )
 
     def ready() -> None:

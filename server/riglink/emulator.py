@@ -5,8 +5,10 @@ against drilltwin as a virtual rig over real sockets.
 Each 0.1 s tick the emulator steps a `Twin` (sim_core.sources.SimulatedRig + the twin) and takes
 the Frame's measurement fields (what the rig's sensors read at that tick). Those go out as the
 protocol speaks: D-WIS signals for OPC UA and WITS0 (`mapping.SignalEncoder`), Measurement JSON
-lines for the JSON link. The sample's time is the rig clock: the wall-clock UTC when the emulator
-started plus the simulated time (so at ×1 it is the wall clock).
+lines for the JSON link. The sample's time is the rig clock: `clock_origin + speed × (wall −
+clock_origin)` at the tick (the origin defaults to the emulator's start, so at ×1 it is the wall
+clock); an emulator restarted with the same origin goes on with the same clock, as a restarted
+rig does, instead of going back to the wall clock.
 
 Faults (`FAULTS`), in turn, one every `fault_every` samples sent (a dropout pauses the count):
 - `dropout`: nothing is sent for `dropout_s` of wall time (the link must raise its stale alarm);
@@ -17,6 +19,9 @@ Faults (`FAULTS`), in turn, one every `fault_every` samples sent (a dropout paus
 - sensor faults, which stay once they have come: `wob_bias` (the load cell reads `wob_bias_n`
   more than the truth), `inc_drift` (the inclinometer drifts by `inc_drift_deg_s`: the tool
   axis's inclination reads more by that rate × the time since the fault came).
+With `attitude: raw` in the mapping (`--raw-imu`) the downhole tool reports its raw
+accelerometer and magnetometer instead of its angles (the simulated IMU's readings in the
+physical IMU mode; in the thesis mode those of the measured attitude).
 `truth_log` (JSON lines) records per sample what was sent, the fault, and the simulated truth.
 
 Set-points: each sample reports the command the rig acts on until the next sample — OPC UA's
@@ -46,7 +51,7 @@ from server.riglink.mapping import RigMapping, SignalEncoder, pitch_yaw
 from sim_core.config import Scenario
 from sim_core.frames import body_axis_i, inclination_azimuth
 from sim_core.plant import Command, PlantState
-from sim_core.sensors import Measurement
+from sim_core.sensors import Measurement, magnetic_reference_c, vectors_from_attitude
 from sim_core.telemetry import MEASURED_FIELDS, Frame
 from sim_core.twin import Twin
 
@@ -118,6 +123,7 @@ class RigEmulator:
         control: bool = False,
         wob_bias_n: float = 50.0,
         inc_drift_deg_s: float = 0.2,
+        clock_origin: float | None = None,
     ):
         self.sc = scenario
         self.pub = publisher
@@ -135,10 +141,13 @@ class RigEmulator:
         self.speed = speed
         self.plan = faults or FaultPlan(())
         self.map = mapping or RigMapping()
-        self.encoder = SignalEncoder(self.map, scenario.rig.k_wc_n_m)
+        nz = scenario.noise
+        self.mag_ref_c = magnetic_reference_c(nz.magnetic_dip_deg, nz.magnetic_declination_deg)
+        self.encoder = SignalEncoder(self.map, scenario.rig.k_wc_n_m, self.mag_ref_c)
         self.truth_log = Path(truth_log) if truth_log else None
         self.dropout_s = dropout_s
         self.stuck_samples = stuck_samples
+        self.clock_origin = clock_origin
         self.stop_event = asyncio.Event()
         self.counts: dict[str, int] = {}
         self._held: Any = None  # a sample held back for out_of_order
@@ -146,15 +155,28 @@ class RigEmulator:
         self._stuck: dict[str, float] | None = None
         self._stuck_left = 0
         self._quiet_until = 0.0
+        self._frame_meas: Measurement | None = None  # the measurement of the tick being sent
+
+    def _raw(self, m: dict[str, float]) -> tuple | None:
+        """The tool's raw (acc g, mag unit field) readings of this tick for `attitude: raw`:
+        the simulated IMU's own (physical IMU mode), else those of the measured attitude."""
+        if self.map.attitude != "raw":
+            return None
+        meas = self._frame_meas
+        if meas is not None and meas.acc_b is not None and meas.mag_b is not None:
+            return meas.acc_b, meas.mag_b
+        return vectors_from_attitude(m["imu_phi"], m["imu_theta"], m["imu_psi"], self.mag_ref_c)
 
     def _payload(self, utc: float, t_s: float, m: dict[str, float], sp: Command):
+        raw = self._raw(m)
         if getattr(self.pub, "kind", "signals") == "measurement":
-            meas = Measurement(t_s=t_s, **m, sp_td_rpm=sp.td_rpm, sp_hm_rpm=sp.hm_rpm)
-            return ("line", measurement_to_line(meas, utc))
+            vec = {} if raw is None else {"acc_b": raw[0], "mag_b": raw[1]}
+            meas = Measurement(t_s=t_s, **m, **vec, sp_td_rpm=sp.td_rpm, sp_hm_rpm=sp.hm_rpm)
+            return ("line", measurement_to_line(meas, utc, angles=raw is None))
         values = {
             "SurfaceRPMSetPoint": sp.td_rpm,
             "TopOfStringVelocitySetPoint": sp.hm_rpm * self.k_hm,
-            **self.encoder.signals(t_s, m),
+            **self.encoder.signals(t_s, m, raw),
         }
         return ("signals", utc, values)
 
@@ -218,12 +240,15 @@ class RigEmulator:
     async def run(
         self, on_ready: Callable[[], None] | None = None, duration_s: float | None = None
     ):
+        meas0 = self.twin.meas  # a tick's Frame is made from the measurement before its step
         first = self.twin.step()  # the first tick builds what the loop needs: before serving
         await self.pub.start()
         if on_ready is not None:
             on_ready()
         log = self.truth_log.open("w") if self.truth_log else None
-        utc0 = time.time()
+        now = time.time()
+        origin = now if self.clock_origin is None else min(self.clock_origin, now)
+        utc0 = origin + self.speed * (now - origin)  # the rig clock at this start
         wall0 = time.monotonic()
         k = 0  # samples so far
         n_sent = 0  # samples outside dropouts: the fault schedule's clock
@@ -231,12 +256,13 @@ class RigEmulator:
             while not self.stop_event.is_set():
                 idle = first is None and self.twin.done  # the run is over: the rig stands
                 if first is not None:
-                    frame, first = first, None
+                    frame, first, self._frame_meas = first, None, meas0
                 elif idle:
                     frame = self._idle_frame()
                 else:
                     if self.rig is not None:
                         await self._take_command()
+                    self._frame_meas = self.twin.meas
                     frame = self.twin.step()
                 sp = Command(0.0, 0.0, False) if idle else self._acting(frame)
                 due = wall0 + frame.t_s / self.speed
@@ -266,6 +292,9 @@ class RigEmulator:
                     rec["truth"] = truth_fields(frame)
                     if payload[0] == "signals":
                         rec["signals"] = payload[2]
+                    raw = self._raw(m)
+                    if raw is not None:  # the tool's raw readings (acc g, mag unit field)
+                        rec["raw"] = [[float(x) for x in v] for v in raw]
                     log.write(json.dumps(rec, allow_nan=True) + "\n")
                     log.flush()
                 k += 1
