@@ -135,6 +135,17 @@ def test_drawn_when_asked_as_many_as_asked_and_cleared(viser_server, tmp_path):
     assert layer.refresh() and nodes(viser_server) == set()
 
 
+def test_candidate_colours_are_none_of_the_scenes_other_colours():
+    import server.scene as scene
+    import server.scene_ellipses as ellipses
+    from server.planner.scene import PALETTE
+
+    others = [getattr(m, n) for m in (scene, ellipses) for n in dir(m) if n.startswith("C_")]
+    assert len(PALETTE) == CANDIDATE_PATHS and len(set(PALETTE)) == len(PALETTE)
+    for c in PALETTE:
+        assert min(np.linalg.norm(np.subtract(c, o)) for o in others) > 60, c
+
+
 def test_dashes_and_labels_stay_on_the_path():
     pts = np.arange(30.0).reshape(10, 3)
     d = dashed(pts)
