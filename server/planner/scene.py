@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 
 ROOT_NODE = "/plan_candidates"
 # One colour per rank; none of them is a colour the rest of the scene uses.
-PALETTE = [(175, 90, 255), (165, 225, 60), (240, 240, 240), (255, 165, 150), (0, 135, 135)]
+PALETTE = [(175, 90, 255), (165, 225, 60), (240, 240, 240), (255, 165, 150), (0, 110, 160)]
 LEGEND_STYLE = "font-size:0.8em;line-height:1.7;padding:0 0.6em"
 TARGET_MATCH_M = 1e-6  # plan and run drill the same targets when every coordinate is this close
 
