@@ -26,7 +26,9 @@ keeps stepping and the feed keeps publishing, the status says what is `building`
 supersedes an older one, and a build that fails is answered with the reason (`build_error`).
 
 Recording (`record_dir=`): each run goes to its own SQLite file (`server.recording`) as its Frames
-arrive, with every sample the rig link accepted.
+arrive, with every sample the rig link accepted. The recorder writes on its own thread; while it
+is more than `store.BEHIND_S` behind, the session steps no further ticks (the run goes slower,
+`status.recorder` and the `recording_behind` alarm say so), so nothing is lost to a slow disk.
 
 The live feed: after each iteration that changed anything, the whole current state (LiveState)
 is serialised once and handed to the FeedHub, which copies it into every subscriber's bounded
@@ -449,13 +451,23 @@ class Session:
         self._measure_speed(now)
         if self.state == "finished" and self.loop:
             dirty |= self._maybe_loop(now)
-        if frames or dirty or time.time() - self._last_pub_wall > 1.0:
+        if frames or dirty or self._link_changed() or time.time() - self._last_pub_wall > 1.0:
             self._publish()
         if frames or dirty:
             self._scene_call("update", frames, self.record, self.latest["status"])
         if now - self._last_scene_poll >= SCENE_POLL_S and hasattr(self.scene, "poll"):
             self._last_scene_poll = now
             self._scene_call("poll")
+
+    def _link_changed(self) -> bool:
+        """Mirror mode: the link connected, went stale or was lost since the state last
+        published (the display shows a link's alarm at once, not at the next 1 s refresh)."""
+        if self.link is None:
+            return False
+        st = self.link.status()
+        shown = self._status.get("mirror") or {}
+        now = (st.connected, st.stale, st.lost)
+        return now != (shown.get("connected"), shown.get("stale"), shown.get("lost"))
 
     def _end_run_on_error(self, exc: BaseException) -> None:
         """A run raised (stepping, recording, publishing, looping): that run ends in the
@@ -481,10 +493,13 @@ class Session:
         twin = self.twin
         dt = twin.info.dt_s
         out: list[Frame] = []
+        recorder = self.recorder
         try:
             while self._debt >= dt and not twin.done:
                 if out and time.perf_counter() > deadline:
                     break
+                if recorder is not None and recorder.behind():
+                    break  # the recording first: see the module docstring
                 out.append(twin.step())
                 self._debt -= dt
         except Exception as exc:  # a bug in the core must not take the service down
@@ -716,6 +731,30 @@ class Session:
         self._new_run_state()
         self._scene_call("new_run", twin.info)
 
+    def _do_seek(self, t_s: float) -> ActionResult:
+        """Replay only: play on from recording time `t_s`. The display's run starts over
+        (run_id + 1) with the Frames before t_s already played; paused stays paused."""
+        player = self.twin
+        if not isinstance(player, FramePlayer):
+            what = "mirrors a connected rig" if self.link is not None else "is a simulation"
+            return conflict(f"seek: only a replayed recording can seek; this run {what}")
+        if not (isinstance(t_s, (int, float)) and math.isfinite(t_s)):
+            return invalid("t_s: must be a number")
+        lo, hi = player.start_s, player.end_s
+        if not lo <= t_s <= hi:
+            return invalid(f"t_s: {t_s:g} s is outside the recording ({lo:g} to {hi:g} s)")
+        before = player.seek(float(t_s))
+        self.run_id += 1
+        self.error = None
+        if self.state in ("finished", "error", "idle"):
+            self.state = "running"
+        self._new_run_state()
+        self._scene_call("new_run", player.info)
+        if before:
+            self._record(before)
+            self._scene_call("update", before, self.record, self._status_now())
+        return ok(f"seek: t = {t_s:g} s (run {self.run_id})")
+
     def _do_summary(self) -> ActionResult:
         summary = self.record.summary(self._run_wall) if self.record.frames else None
         data = {"run_id": self.run_id, "state": self.state, "summary": jsonable(summary)}
@@ -768,7 +807,15 @@ class Session:
             "source": info.source,
             "mirror": None if self.link is None else self.link.status().as_dict(),
             "recording": None if self.recorder is None else str(self.recorder.path),
+            "recorder": None if self.recorder is None else self.recorder.status().as_dict(),
+            "replay": self._replay_span(),
         }
+
+    def _replay_span(self) -> dict | None:
+        """A replay's span on the recording's clock (the seek control's range), else None."""
+        if not isinstance(self.twin, FramePlayer):
+            return None
+        return {"start_s": self.twin.start_s, "end_s": self.twin.end_s}
 
     def _publish(self) -> None:
         rec = self.record
@@ -793,6 +840,10 @@ class Session:
             from server.riglink.status import LinkStatus
 
             alarm_list = mirror_alarms(LinkStatus(**status["mirror"])) + alarm_list
+        if self.recorder is not None:
+            from server.recording.store import RecorderStatus, recording_alarms
+
+            alarm_list = recording_alarms(RecorderStatus(**status["recorder"])) + alarm_list
         state = {
             "schema_version": SCHEMA_VERSION,
             "seq": self.seq + 1,

@@ -2,6 +2,7 @@
 
     drilltwin emulate-rig --protocol opcua|wits0|json [--port N] [--scenario F] [--seed S]
                           [--speed K] [--fault KIND ...] [--fault-every N] [--udp HOST:PORT]
+                          [--raw-imu]
 
 It prints the URL a link connects to (`drilltwin: rig emulator … serving URL`) and runs until
 interrupted (SIGINT/SIGTERM) or `--duration` seconds have passed.
@@ -52,10 +53,25 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     e.add_argument("--fault-every", type=int, default=50, help="samples between faults (50)")
     e.add_argument("--mapping", help="mapping YAML (names, units, datum) for the served signals")
     e.add_argument(
+        "--raw-imu",
+        action="store_true",
+        help="serve the downhole tool's raw accelerometer and magnetometer instead of "
+        "inclination, azimuth and tool faces (opcua: AccelerometerX/Y/Z, MagnetometerX/Y/Z; "
+        "json: acc_b, mag_b)",
+    )
+    e.add_argument(
         "--udp", metavar="HOST:PORT", help="json: also send every line to this UDP address"
     )
     e.add_argument("--truth-log", help="write what was sent and the simulated truth (JSON lines)")
     e.add_argument("--duration", type=float, help="stop after this many seconds of wall time")
+    e.add_argument(
+        "--clock-origin",
+        type=float,
+        metavar="UTC_S",
+        help="the rig clock reads origin + speed × (wall − origin), UNIX s (default: the start, "
+        "so at ×1 the wall clock); give the same origin to a restarted emulator and its clock "
+        "goes on from where it was, as a restarted rig's does",
+    )
     e.set_defaults(func=main)
     return e
 
@@ -114,6 +130,10 @@ def main(args: argparse.Namespace) -> int:
         return _fail("--speed: must be between 0.1 and 200")
     if args.udp and args.protocol != "json":
         return _fail("--udp: only with --protocol json")
+    if args.raw_imu and args.protocol == "wits0":
+        return _fail("--raw-imu: WITS0 has no items for raw sensors (use opcua or json)")
+    if args.raw_imu:
+        mapping = mapping.model_copy(update={"attitude": "raw"})
     port = args.port if args.port is not None else DEFAULT_PORTS[args.protocol]
     if not _port_free(args.host, port):
         return _fail(f"--port: {args.host}:{port} is already in use")
@@ -128,6 +148,7 @@ def main(args: argparse.Namespace) -> int:
         faults=plan,
         mapping=mapping,
         truth_log=args.truth_log,
+        clock_origin=args.clock_origin,
     )
 
     def ready() -> None:
