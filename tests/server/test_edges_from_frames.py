@@ -61,6 +61,12 @@ def test_the_session_state_from_frames_equals_the_live_one(pair):
     a = {k: v for k, v in live.latest.items() if k not in VOLATILE}
     b = {k: v for k, v in replay.latest.items() if k not in VOLATILE}
     assert a["frame"] is not None and a["recent_transitions"]
+    # the one thing that differs: a replay says it is one, with the span it can seek in
+    assert a["status"]["replay"] is None
+    span = b["status"]["replay"]
+    assert span["start_s"] == 0.0 and span["end_s"] == pytest.approx(a["frame"]["t_s"])
+    a["status"] = {k: v for k, v in a["status"].items() if k != "replay"}
+    b["status"] = {k: v for k, v in b["status"].items() if k != "replay"}
     assert a == b
     assert live.record.summary() == replay.record.summary()
     assert live.record.summary()["survey"]["stations"] >= 3
