@@ -32,7 +32,7 @@ import httpx
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from server.riglink.testing import EmulatorProcess, free_port  # noqa: E402
+from server.riglink.testing import EmulatorProcess, free_port, read_truth_log  # noqa: E402
 
 
 def _proc_cpu_s(pid: int) -> float:
@@ -107,7 +107,7 @@ def bench(protocol: str, rate_hz: float, seconds: float) -> dict:
             srv.terminate()
             srv.wait(20)
             reader.join(10)
-        recs = [json.loads(line) for line in log.read_text().splitlines()]
+        recs = read_truth_log(log)
     origin = emu.clock_origin  # the rig clock reads origin + speed × (wall − origin)
     sent_at = {
         _key(r["sent"]["wob_n"], r["sent"]["hm_pos_m"]): origin + (r["utc_s"] - origin) / speed

@@ -11,6 +11,7 @@ leaving the block always stops it.
 
 from __future__ import annotations
 
+import json
 import os
 import select
 import socket
@@ -19,6 +20,16 @@ import sys
 import threading
 import time
 from pathlib import Path
+
+
+def read_truth_log(path: str | Path) -> list[dict]:
+    """The records of an emulator's `--truth-log` (JSON lines), complete lines only.
+
+    The emulator appends while it runs: a line still being written (no newline yet) is left
+    for the next read instead of failing to parse."""
+    text = Path(path).read_text() if Path(path).exists() else ""
+    complete = text[: text.rfind("\n") + 1]
+    return [json.loads(line) for line in complete.splitlines() if line.strip()]
 
 
 def free_port() -> int:

@@ -17,7 +17,7 @@ import pytest
 
 from server import resources
 from server.riglink.opcua import OpcUaLink
-from server.riglink.testing import EmulatorProcess, free_port
+from server.riglink.testing import EmulatorProcess, free_port, read_truth_log
 from sim_core.config import load_scenario
 from sim_core.model import ModelParams
 from sim_core.plant import Command
@@ -30,7 +30,7 @@ K_HM = ModelParams.from_scenario(SC).k_hm_m_s_per_rpm
 
 
 def _log(path) -> list[dict]:
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return read_truth_log(path)
 
 
 def _follows(path, cmd: Command, since_k: int) -> bool:

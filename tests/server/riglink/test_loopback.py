@@ -8,7 +8,6 @@ within 10 s; each fault kind is flagged and counted.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 
@@ -16,7 +15,7 @@ import numpy as np
 import pytest
 
 from server.riglink.connect import open_link
-from server.riglink.testing import EmulatorProcess, free_port
+from server.riglink.testing import EmulatorProcess, free_port, read_truth_log
 from sim_core.config import load_scenario
 from sim_core.frames import body_axis_i, inclination_azimuth, wrap_to_pi
 from sim_core.plant import Command
@@ -43,8 +42,7 @@ def wait_until(fn, timeout: float, every: float = 0.02):
 
 def _truth_log(path) -> dict[float, dict]:
     out = {}
-    for line in path.read_text().splitlines():
-        rec = json.loads(line)
+    for rec in read_truth_log(path):
         out[round(rec["utc_s"], 3)] = rec
     return out
 

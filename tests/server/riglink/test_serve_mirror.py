@@ -10,7 +10,6 @@ to 1 s before the kill.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import signal
@@ -23,7 +22,7 @@ import pytest
 
 from server.recording.replay import ReplaySource
 from server.recording.store import Recording
-from server.riglink.testing import EmulatorProcess, free_port
+from server.riglink.testing import EmulatorProcess, free_port, read_truth_log
 from server.session import mirror_scenario
 from sim_core.config import load_scenario
 from sim_core.twin import Twin
@@ -54,8 +53,7 @@ def wait_until(fn, timeout: float, every: float = 0.1):
 
 def _truth(path):
     by_sent = {}
-    for line in path.read_text().splitlines():
-        rec = json.loads(line)
+    for rec in read_truth_log(path):
         s = rec["sent"]
         by_sent[(round(s["wob_n"], 6), round(s["hm_pos_m"], 6))] = rec
     return by_sent

@@ -6,7 +6,6 @@ alarm for that signal only.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import subprocess
@@ -18,7 +17,7 @@ import pytest
 from server import resources
 from server.riglink.connect import open_link
 from server.riglink.mirror import MirrorSource
-from server.riglink.testing import EmulatorProcess, free_port
+from server.riglink.testing import EmulatorProcess, free_port, read_truth_log
 from server.session import mirror_scenario
 from sim_core.config import ShadowConfig, load_scenario
 from sim_core.twin import Twin
@@ -131,7 +130,7 @@ def test_sensor_fault_alarms_that_signal_only(protocol, fault, signal, tmp_path)
     args = ("--speed", SPEED, "--fault", fault, "--fault-every", str(every))
     with EmulatorProcess(protocol, *args, truth_log=log) as emu:
         frames = _mirror_in_process(emu.url, lambda: _samples(log) > every + 250)
-    sent = [json.loads(line) for line in log.read_text().splitlines() if line.endswith("}")]
+    sent = read_truth_log(log)
     k_fault = next(r["k"] for r in sent if r["fault"] == fault)
     by_sent = {(round(r["sent"]["wob_n"], 6), round(r["sent"]["hm_pos_m"], 6)): r for r in sent}
     k_of = [by_sent.get((round(f.wob_n, 6), round(f.hm_pos_m, 6))) for f in frames]
