@@ -17,7 +17,6 @@ emulator's likewise. Figures are from a shared machine: read them as orders of m
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -33,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from server.riglink.testing import EmulatorProcess, free_port, read_truth_log  # noqa: E402
+from server.testing import follow_feed  # noqa: E402
 
 
 def _proc_cpu_s(pid: int) -> float:
@@ -47,21 +47,6 @@ def _pct(xs: list[float], q: int) -> float:
 
 def _key(wob: float, hm: float) -> tuple[float, float]:
     return round(wob, 6), round(hm, 6)
-
-
-def _feed(url: str, out: list, stop: threading.Event) -> None:
-    """(arrival wall time, frame) of each live state until `stop`."""
-    try:
-        with httpx.stream("GET", url, timeout=httpx.Timeout(10, read=30)) as r:
-            for line in r.iter_lines():
-                if stop.is_set():
-                    return
-                if line.startswith("data: "):
-                    st = json.loads(line[6:])
-                    if st and st.get("frame"):
-                        out.append((time.time(), st["frame"]))
-    except httpx.HTTPError:
-        return
 
 
 def _wait_state(base: str, timeout: float) -> dict:
@@ -92,7 +77,9 @@ def bench(protocol: str, rate_hz: float, seconds: float) -> dict:
         )
         got: list = []
         stop = threading.Event()
-        reader = threading.Thread(target=_feed, args=(base + "/api/feed", got, stop), daemon=True)
+        reader = threading.Thread(
+            target=follow_feed, args=(base + "/api/feed", got, stop), daemon=True
+        )
         try:
             _wait_state(base, 120)
             reader.start()
@@ -114,7 +101,8 @@ def bench(protocol: str, rate_hz: float, seconds: float) -> dict:
         for r in recs
     }
     ms = []
-    for t_rx, f in got:
+    for t_rx, st in got:
+        f = st["frame"]
         t_sent = sent_at.get(_key(f["wob_n"], f["hm_pos_m"]))
         if t_sent is not None:
             ms.append(1000.0 * (t_rx - t_sent))

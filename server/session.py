@@ -41,7 +41,6 @@ import asyncio
 import bisect
 import concurrent.futures
 import contextlib
-import copy
 import json
 import logging
 import math
@@ -58,7 +57,7 @@ from typing import Any
 from server import alarms as alarm_rules
 from server.builds import BuildCancelled, BuildRequest, Builds
 from server.schema import SCHEMA_VERSION, frame_to_wire, guidance_to_wire, jsonable
-from sim_core.config import Scenario, scenario_from_dict
+from sim_core.config import Scenario, updated_scenario
 from sim_core.planning import dls_for_bent_angle
 from sim_core.playback import ActionRefused, FramePlayer
 from sim_core.record import RunRecorder, RunResult
@@ -100,16 +99,6 @@ def invalid(message: str) -> ActionResult:
 def mirror_scenario(sc: Scenario) -> Scenario:
     """The scenario a mirrored run uses: no injected events (nothing is simulated)."""
     return sc if not sc.events else sc.model_copy(update={"events": []})
-
-
-def _deep_merge(base: dict, update: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in update.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _deep_merge(out[k], v)
-        else:
-            out[k] = v
-    return out
 
 
 def _checkpoint(cancelled: Callable[[], bool]) -> Callable[[], None]:
@@ -387,7 +376,7 @@ class Session:
         def make(cancelled: Callable[[], bool]):
             sc = scenario
             if sc is None:
-                sc = scenario_from_dict(_deep_merge(base.model_dump(), update or {}))
+                sc = updated_scenario(base, update or {})
             return sc, self._builder(sc, seed, cancelled), start
 
         return self._builds.request(what, make)

@@ -9,12 +9,43 @@ session thread and Viser through the app's lifespan.
 
 from __future__ import annotations
 
+import json
+import subprocess
 import threading
 import time
 
+import httpx
 import uvicorn
 
 from server.app import FeedEndingServer, Settings, create_app
+
+
+def stop_process(proc: subprocess.Popen, grace_s: float = 10.0) -> None:
+    """Stop a child process: SIGTERM, then SIGKILL if it has not exited within `grace_s`."""
+    if proc.poll() is not None:
+        return
+    proc.terminate()
+    try:
+        proc.wait(grace_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(10)
+
+
+def follow_feed(url: str, out: list, stop: threading.Event) -> None:
+    """Append (arrival wall time s, live state) for each state of the live feed at `url` that
+    carries a Frame, until `stop` is set or the server goes away (run it in a thread)."""
+    try:
+        with httpx.stream("GET", url, timeout=httpx.Timeout(10, read=30)) as r:
+            for line in r.iter_lines():
+                if stop.is_set():
+                    return
+                if line.startswith("data: "):
+                    st = json.loads(line[6:])
+                    if st and st.get("frame"):
+                        out.append((time.time(), st))
+    except httpx.HTTPError:
+        return
 
 
 class LiveServer:

@@ -21,6 +21,8 @@ import threading
 import time
 from pathlib import Path
 
+from server.testing import stop_process
+
 
 def read_truth_log(path: str | Path) -> list[dict]:
     """The records of an emulator's `--truth-log` (JSON lines), complete lines only.
@@ -122,13 +124,7 @@ class EmulatorProcess:
     def stop(self) -> None:
         if self.proc is None:
             return
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(10)
+        stop_process(self.proc, 10)
         if self.proc.stderr is not None:
             self.proc.stderr.close()
         self.proc = None

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import pytest
 
+from server.testing import stop_process
+
 REPO = Path(__file__).resolve().parents[2]
 BASE = os.environ.get("DRILLTWIN_DOCKER_BASE", "local/bookworm-python:3.11")
 IMAGE = "drilltwin:test"
@@ -92,12 +94,7 @@ def docker_env():
     try:
         yield env
     finally:
-        proc.terminate()
-        try:
-            proc.wait(60)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(10)
+        stop_process(proc, 60)
         log.close()
         shutil.rmtree(run, ignore_errors=True)
 

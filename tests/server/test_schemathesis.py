@@ -32,6 +32,8 @@ from pathlib import Path
 import httpx
 import pytest
 
+from server.testing import stop_process
+
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = Path(__file__).with_name("schemathesis.toml")
 MIN_REQUESTS = 1000
@@ -83,12 +85,7 @@ def service(tmp_path):
         _wait_healthy(url, proc)
         yield url, token
     finally:
-        proc.terminate()
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
+        stop_process(proc, 15)
         log.close()
 
 

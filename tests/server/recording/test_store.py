@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import signal
@@ -28,6 +27,7 @@ from server.recording.store import (
     recording_alarms,
 )
 from server.riglink.testing import free_port
+from server.testing import follow_feed
 from sim_core.plant import Command
 from sim_core.twin import Twin
 from tests.conftest import ROOT, _load
@@ -189,21 +189,6 @@ def test_not_a_recording(tmp_path):
         Recording(tmp_path / "new.sqlite")
 
 
-def _follow_feed(url: str, got: list, stop: threading.Event) -> None:
-    """Collect (wall_time_s, frame) of each live-feed state until the server goes away."""
-    try:
-        with httpx.stream("GET", url, timeout=httpx.Timeout(10, read=30)) as r:
-            for line in r.iter_lines():
-                if stop.is_set():
-                    return
-                if line.startswith("data: "):
-                    st = json.loads(line[6:])
-                    if st and st.get("frame"):
-                        got.append((st["wall_time_s"], st["frame"]))
-    except httpx.HTTPError:
-        return  # the server was killed
-
-
 @pytest.mark.slow
 def test_kill_9_of_serve_at_x50_loses_at_most_a_second(tmp_path):
     """A real `drilltwin serve --speed 50 --record DIR`, killed with SIGKILL mid-run: the
@@ -218,11 +203,11 @@ def test_kill_9_of_serve_at_x50_loses_at_most_a_second(tmp_path):
     srv = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     got: list = []
     stop = threading.Event()
-    reader = threading.Thread(target=_follow_feed, args=(base + "/api/feed", got, stop))
+    reader = threading.Thread(target=follow_feed, args=(base + "/api/feed", got, stop))
     try:
         state = wait_for(lambda: _get_json(base + "/api/state"), timeout=90, what="serve")
         reader.start()
-        wait_for(lambda: got and got[-1][1]["t_s"] > 300.0, timeout=60, what="a 300 s run")
+        wait_for(lambda: got and got[-1][1]["frame"]["t_s"] > 300.0, timeout=60, what="a 300 s run")
         status = _get_json(base + "/api/state")["status"]
         t_kill = time.time()
         os.kill(srv.pid, signal.SIGKILL)
@@ -241,7 +226,8 @@ def test_kill_9_of_serve_at_x50_loses_at_most_a_second(tmp_path):
     t = np.array(sorted(frames))
     dt = r.info.dt_s
     assert t[0] == 0.0 and np.allclose(np.diff(t), dt)  # no tick missing
-    due = [(w, f) for w, f in got if w <= t_kill - 1.0]
+    delivered = [(st["wall_time_s"], st["frame"]) for _, st in got]  # stepped at, Frame
+    due = [(w, f) for w, f in delivered if w <= t_kill - 1.0]
     assert len(due) > 50
     missing = [f["t_s"] for _, f in due if round(f["t_s"], 6) not in frames]
     assert not missing, f"{len(missing)} Frames stepped > 1 s before the kill are not recorded"
@@ -252,7 +238,9 @@ def test_kill_9_of_serve_at_x50_loses_at_most_a_second(tmp_path):
             f["wob_n"],
             f["est_bit_md_m"],
         )
-    print(f"recorded to t = {t[-1]:.1f} s; the feed's last Frame t = {got[-1][1]['t_s']:.1f} s")
+    print(
+        f"recorded to t = {t[-1]:.1f} s; the feed's last Frame t = {delivered[-1][1]['t_s']:.1f} s"
+    )
 
 
 def _get_json(url: str):
