@@ -20,8 +20,19 @@ def state(c: httpx.Client) -> dict:
 
 
 def assert_stepping(c: httpx.Client) -> None:
-    t0 = state(c)["t_s"]
-    wait_for(lambda: state(c)["t_s"] > t0, timeout=10, what="the session to step")
+    """The session advances: the same run's time grows, or the loop began the next run (whose
+    time starts again from 0)."""
+
+    def mark(s: dict) -> tuple[int, float]:
+        return s["status"]["run_id"], s["t_s"]
+
+    run0, t0 = mark(state(c))
+
+    def advanced() -> bool:
+        run, t = mark(state(c))
+        return run != run0 or t > t0
+
+    wait_for(advanced, timeout=10, what="the session to step")
     h = c.get("/api/health").json()
     assert h["thread_alive"] and h["stepping"]
 

@@ -3,18 +3,24 @@ the Ray tests), and a local Ray head on 127.0.0.1 with 2 CPUs (skipped when Ray 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 from server.planner.cache import RunCache
 from server.planner.executors import LocalPool
-from server.planner.local_ray import LocalRayHead
+from server.planner.local_ray import RAY_ENV, LocalRayHead
 from server.planner.planner import Planner
 from server.planner.request import parse_request
 
 ROOT = Path(__file__).resolve().parents[3]
 SCENARIOS = ROOT / "scenarios"
+
+# Ray reads RAY_AUTH_MODE once, when it is first imported (token authentication is on by default
+# from Ray 2.5x), and the test process imports it in the first fixture or test that needs it. The
+# private heads the tests start have authentication off: say so before any test imports Ray.
+os.environ.update(RAY_ENV)
 
 #: A target set the 5.1° BHA cannot reach but a 6° one can: S3 with its second target 1 cm
 #: further north (floor 0.033 m at 5.1°, the second target 2.2 cm off; 0.011 m at 6°, every
