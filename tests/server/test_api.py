@@ -53,7 +53,7 @@ def test_state_is_a_valid_live_state_and_advances(client):
     s1 = LiveState.model_validate(state(client))
     assert s1.frame is not None and s1.status.state == "running"
     assert s1.mode and s1.reason and s1.guidance
-    wait_for(lambda: state(client)["t_s"] > s1.t_s, what="time to advance")
+    assert_stepping(client)
 
 
 def test_frames_since_pages_and_decimates(client):
