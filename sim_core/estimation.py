@@ -466,18 +466,21 @@ class EKFEstimator:
         return self.estimate()
 
     def estimate(self) -> Estimate:
-        x = self.ekf.x
+        """The estimate now. Its arrays are views of the filter's mean and covariance, which
+        every step replaces (never writes into), so an estimate stays as it was taken: do not
+        modify them."""
+        x, p = self.ekf.x, self.ekf.P
         return Estimate(
-            x=x[0:6].copy(),
+            x=x[0:6],
             wob_n=self.wob,
-            bias=x[7:9].copy(),
-            p_diag=np.diag(self.ekf.P).copy(),
+            bias=x[7:9],
+            p_diag=p.diagonal(),
             md_m=self.depth.md,
             bit_md_m=self.bit_md,
             rop_m_s=self.rop,
             on_bottom=self.on_bottom,
-            p=self.ekf.P.copy(),
-            acc_bias=x[ACC_BIAS].copy(),
+            p=p,
+            acc_bias=x[ACC_BIAS],
             mag_bias_rad=float(x[MAG_BIAS]),
         )
 

@@ -148,8 +148,15 @@ def tangent_from_inclination_azimuth(inc: float, az: float) -> np.ndarray:
 
 def bit_direction_i(phi: float, theta: float, psi: float, alpha: float) -> np.ndarray:
     """Unit bit (hole) direction in {I}."""
+    return np.array(bit_direction_i_xyz(phi, theta, psi, alpha))
+
+
+def bit_direction_i_xyz(
+    phi: float, theta: float, psi: float, alpha: float
+) -> tuple[float, float, float]:
+    """`bit_direction_i` as three floats (for scalar math in the loop)."""
     d = bit_direction_ic(phi, theta, psi, alpha)
-    return np.array([-d[2], d[1], d[0]])
+    return (-d[2], d[1], d[0])
 
 
 def body_axis_i(theta: float, psi: float) -> np.ndarray:

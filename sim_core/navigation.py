@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_core.estimation import Estimate
-from sim_core.frames import R_I_IC, bit_direction_i
+from sim_core.frames import R_I_IC, bit_direction_i_xyz
 from sim_core.guidance import position_direction_cov as _cov
 from sim_core.model import ParamStore
 from sim_core.plant import PlantState
@@ -34,22 +34,37 @@ class HoleDirection:
     hole, of the direction the bit drilled each step (vertical before the bit moves).
 
     `update_attitude` feeds the bit direction of an attitude (φ, θ, ψ in {Ic}) with the step's
-    MD increment; `update` feeds a bit position and uses its increment.
+    MD increment; `update` feeds a bit position and uses its increment. The memory is three
+    floats (elementwise scalar math, the same numbers as numpy's: the loop calls this twice a
+    tick).
     """
 
     def __init__(self, memory_m: float = TANGENT_MEMORY_M) -> None:
         self.memory = memory_m
-        self.v = np.array([0.0, 0.0, 1.0]) * memory_m
-        self.last_i = np.zeros(3)
+        self._v = (0.0, 0.0, memory_m)
+        self._last = (0.0, 0.0, 0.0)
         self._unit = self._normalised()
+
+    @property
+    def v(self) -> np.ndarray:
+        """The memory (3,) in {I}, m (its direction is the hole's)."""
+        return np.array(self._v)
+
+    @property
+    def last_i(self) -> np.ndarray:
+        """The last bit position fed to `update` (3,) in {I}, m."""
+        return np.array(self._last)
 
     def update(self, bit_i: np.ndarray) -> np.ndarray:
         """Feed the bit position now; returns the unit hole direction."""
         d = bit_i - self.last_i
         step = math.sqrt(float(d @ d))
         if step > 0.0:
-            self.v = self.v * math.exp(-step / self.memory) + d
-            self.last_i = bit_i
+            e = math.exp(-step / self.memory)
+            vx, vy, vz = self._v
+            dx, dy, dz = d.tolist()
+            self._v = (vx * e + dx, vy * e + dy, vz * e + dz)
+            self._last = tuple(float(c) for c in bit_i)
             self._unit = self._normalised()
         return self._unit
 
@@ -59,13 +74,17 @@ class HoleDirection:
         """Feed the attitude ({Ic}, rad) and the MD drilled this step (m); returns the unit
         (the same array until the hole grows: do not modify it)."""
         if md_increment_m > 0.0:
-            d = bit_direction_i(phi, theta, psi, alpha_rad)
-            self.v = self.v * math.exp(-md_increment_m / self.memory) + md_increment_m * d
+            dx, dy, dz = bit_direction_i_xyz(phi, theta, psi, alpha_rad)
+            e = math.exp(-md_increment_m / self.memory)
+            vx, vy, vz = self._v
+            inc = md_increment_m
+            self._v = (vx * e + inc * dx, vy * e + inc * dy, vz * e + inc * dz)
             self._unit = self._normalised()
         return self._unit
 
     def _normalised(self) -> np.ndarray:
-        return self.v / math.sqrt(float(self.v @ self.v))
+        v = np.array(self._v)
+        return v / math.sqrt(float(v @ v))  # numpy's dot (its rounding), as the memory always had
 
     @property
     def unit(self) -> np.ndarray:
@@ -98,23 +117,23 @@ class Navigation:
         self._true_md, self._true_att = 0.0, (0.0, 0.0, 0.0)
 
     def update(self, est: Estimate, truth: PlantState | None) -> Fix:
-        x = est.x
-        bit_i = np.array([-x[2], x[1], x[0]])  # frames.control_to_inertial
-        if self.mode == "attitude":
+        x0, x1, x2, phi, theta, psi = est.x[0:6].tolist()
+        bit_i = np.array([-x2, x1, x0])  # frames.control_to_inertial
+        attitude = self.mode == "attitude"
+        if attitude:
             alpha = self.store.params.alpha_rad
             tangent_i = self.hole.update_attitude(*self._att, alpha, est.md_m - self._md)
-            self._md, self._att = est.md_m, (x[3], x[4], x[5])
+            self._md, self._att = est.md_m, (phi, theta, psi)
         else:
             tangent_i = self.hole.update(bit_i)
         if truth is None:
             return Fix(bit_i, tangent_i)
-        tx = truth.x
-        true_bit = np.array([-tx[2], tx[1], tx[0]])
-        if self.mode == "attitude":
-            alpha = self.store.params.alpha_rad
+        t0, t1, t2, t_phi, t_theta, t_psi = truth.x[0:6].tolist()
+        true_bit = np.array([-t2, t1, t0])
+        if attitude:
             inc = truth.l_drilled_m - self._true_md
             true_t = self.true_hole.update_attitude(*self._true_att, alpha, inc)
-            self._true_md, self._true_att = truth.l_drilled_m, (tx[3], tx[4], tx[5])
+            self._true_md, self._true_att = truth.l_drilled_m, (t_phi, t_theta, t_psi)
         else:
             true_t = self.true_hole.update(true_bit)
         return Fix(bit_i, tangent_i, true_bit, true_t)

@@ -89,6 +89,15 @@ class Plant:
         self._theta = np.zeros(0)
         self._u = np.zeros(2)
         self._rop_dt = np.array([0.0, self.dt])
+        # per-run constants of the tick: the rig's limits and the process noise's σ per step
+        # (one draw of 6 normals: the Euler-rate channels' 3, then the position channels' 3)
+        rig, nz = scenario.rig, scenario.noise
+        self._td_limit, self._hm_limit = rig.td_speed_limit_rpm, rig.hm_speed_limit_rpm
+        self._td_accel, self._hm_accel = rig.td_accel_limit_rpm_s, rig.hm_accel_limit_rpm_s
+        self._spinup_s = rig.downhole_motor_spinup_s
+        self._noisy = nz.w_omega > 0.0 or nz.w_pos > 0.0
+        sd_omega, sd_pos = math.sqrt(nz.w_omega * self.dt), math.sqrt(nz.w_pos * self.dt)
+        self._noise_sd = np.array([sd_omega] * 3 + [sd_pos] * 3)
         self.reset()
 
     def reset(self) -> None:
@@ -149,30 +158,30 @@ class Plant:
 
     def step(self, cmd: Command) -> None:
         dt = self.dt
-        rig = self.sc.rig
-        td_cmd = max(-rig.td_speed_limit_rpm, min(rig.td_speed_limit_rpm, cmd.td_rpm))
-        hm_cmd = max(-rig.hm_speed_limit_rpm, min(rig.hm_speed_limit_rpm, cmd.hm_rpm))
-        self.td_rpm = _slew(self.td_rpm, td_cmd, rig.td_accel_limit_rpm_s, dt)
-        self.hm_rpm = _slew(self.hm_rpm, hm_cmd, rig.hm_accel_limit_rpm_s, dt)
+        td_cmd = max(-self._td_limit, min(self._td_limit, cmd.td_rpm))
+        hm_cmd = max(-self._hm_limit, min(self._hm_limit, cmd.hm_rpm))
+        self.td_rpm = _slew(self.td_rpm, td_cmd, self._td_accel, dt)
+        self.hm_rpm = _slew(self.hm_rpm, hm_cmd, self._hm_accel, dt)
         self.motor_on_time = self.motor_on_time + dt if cmd.motor_on else 0.0
-        motor_ready = cmd.motor_on and self.motor_on_time >= rig.downhole_motor_spinup_s
+        motor_ready = cmd.motor_on and self.motor_on_time >= self._spinup_s
 
         self.on_bottom = self.p_hm > self.l_drilled
         if self.jammed and not self.on_bottom:
             self.jammed = False
         rop, self.torque = self._rop_and_torque(motor_ready)
-        p_hm_next = self.p_hm + dt * hoist_speed_m_s(self.hm_rpm, self.params)
+        params = self.params
+        p_hm_next = self.p_hm + dt * hoist_speed_m_s(self.hm_rpm, params)
         # the bit cannot drill past where the string holds it
         self.rop = max(0.0, min(rop, (p_hm_next - self.l_drilled) / dt))
 
         x = self._euler_step()
-        nz = self.sc.noise
-        if self.rop > 0.0 and (nz.w_omega > 0.0 or nz.w_pos > 0.0):
-            x[3:6] += self.rng.normal(0.0, math.sqrt(nz.w_omega * dt), 3)
-            x[0:3] += self.rng.normal(0.0, math.sqrt(nz.w_pos * dt), 3)
+        if self.rop > 0.0 and self._noisy:
+            w = self._noise_sd * self.rng.standard_normal(6)  # = normal(0, σ) draw by draw
+            x[3:6] += w[0:3]
+            x[0:3] += w[3:6]
         self.p_hm = p_hm_next
         self.l_drilled += dt * self.rop
-        x[6] = load_cell_wob(self.p_hm, self.l_drilled, self.params)
+        x[6] = load_cell_wob(self.p_hm, self.l_drilled, params)
         self.x = x
         self.td_angle += dt * self.td_rpm * 2.0 * math.pi / 60.0
         self.t += dt
@@ -182,9 +191,10 @@ class Plant:
         if self._euler is None:
             xdot = derivative(self.x, (self.td_rpm, self.hm_rpm), self.params, self.rop)
             return self.x + self.dt * xdot
-        if self._theta_for is not self.params:
-            self._theta = param_vector(self.params)
-            self._theta_for = self.params
+        params = self.store.params
+        if self._theta_for is not params:
+            self._theta = param_vector(params)
+            self._theta_for = params
         u, rd = self._u, self._rop_dt
         u[0] = self.td_rpm
         u[1] = self.hm_rpm

@@ -157,17 +157,21 @@ class IMU:
         self.mag_ref_c = magnetic_reference_c(cfg.magnetic_dip_deg, cfg.magnetic_declination_deg)
         self.grav_ref_c = GRAVITY_REF_C
         self._last_phi = 0.0
+        # thesis mode reads the biases as floats (scalar math beats numpy on three numbers)
+        self._acc_bias = [float(b) for b in self.acc_bias]
+        self._roll_bias = float(self.mag_bias[0])
 
-    def read(self, phi: float, theta: float, psi: float, omega_b: np.ndarray):
-        """Angles (φ, θ, ψ) measured, and the raw vectors (None in thesis mode)."""
+    def read(self, phi: float, theta: float, psi: float, omega_b: np.ndarray | None):
+        """Angles (φ, θ, ψ) measured, and the raw vectors (None in thesis mode). `omega_b`
+        (body rates, rad/s) is read by the physical mode's gyro only."""
         c = self.cfg
         rng = self.rng
         if c.imu_mode == "thesis":
-            b = self.acc_bias
+            b = self._acc_bias
             if c.acc_noise > 0:
-                b = b + rng.normal(0.0, c.acc_noise, 3)
+                b = (self.acc_bias + rng.normal(0.0, c.acc_noise, 3)).tolist()
             th, ps = gravity_tilt_angles(phi, theta, psi, b)
-            ph = phi + self.mag_bias[0]
+            ph = phi + self._roll_bias
             if c.mag_noise > 0:
                 ph += rng.normal(0.0, c.mag_noise)
             return ph, th, ps, None, None, None

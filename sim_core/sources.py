@@ -61,27 +61,18 @@ class SimulatedRig:
     def _measure(self) -> Measurement:
         p = self.plant
         nz = self.sc.noise
-        phi, theta, psi = p.x[3], p.x[4], p.x[5]
-        omega_b = np.array([RPM_TO_RAD_S * p.td_rpm, self.params.dls_rad_m * p.rop, 0.0])
+        phi, theta, psi, wob = p.x[3:7].tolist()
+        omega_b = None  # body rates: only the physical IMU's gyro reads them
+        if nz.imu_mode != "thesis":
+            omega_b = np.array([RPM_TO_RAD_S * p.td_rpm, self.params.dls_rad_m * p.rop, 0.0])
         ph, th, ps, acc, mag, gyro = self.imu.read(phi, theta, psi, omega_b)
         rng = self.rng
-        wob = p.x[6] + (rng.normal(0.0, nz.wob_noise_n) if nz.wob_noise_n > 0 else 0.0)
+        if nz.wob_noise_n > 0:
+            wob += rng.normal(0.0, nz.wob_noise_n)
         hm_pos = p.p_hm + (rng.normal(0.0, nz.encoder_noise_m) if nz.encoder_noise_m > 0 else 0.0)
         torque = p.torque + (
             rng.normal(0.0, nz.td_torque_noise_nm) if nz.td_torque_noise_nm > 0 else 0.0
         )
         return Measurement(
-            t_s=p.t,
-            hm_pos_m=hm_pos,
-            hm_rpm=p.hm_rpm,
-            td_rpm=p.td_rpm,
-            td_angle_rad=p.td_angle,
-            td_torque_nm=torque,
-            wob_n=wob,
-            imu_phi=ph,
-            imu_theta=th,
-            imu_psi=ps,
-            acc_b=acc,
-            mag_b=mag,
-            gyro_b=gyro,
+            p.t, hm_pos, p.hm_rpm, p.td_rpm, p.td_angle, torque, wob, ph, th, ps, acc, mag, gyro
         )
