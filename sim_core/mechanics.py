@@ -180,15 +180,30 @@ def twist_off_torque(
     T_max = τ_max·π/16·(OD² − ID²)(OD + ID)   (eq. 3.13, thin wall, mean radius).
     Returns 0 when the normal stresses alone already yield the pipe.
     """
-    r = pipe.od_m / 2.0
-    sr, st, szp = wall_stresses(pipe, pressure_pa, r)
-    sz = szp + bending_stress(mat, radius_of_curvature_m, r) + abs(wob_n) / pipe.area_m2
-    bracket = (sz - st) ** 2 + (st - sr) ** 2 + (sr - sz) ** 2
-    v = (2.0 * mat.yield_pa**2 - bracket) / 6.0
-    if v <= 0.0:
-        return 0.0
-    geo = math.pi / 16.0 * (pipe.od_m**2 - pipe.id_m**2) * (pipe.od_m + pipe.id_m)
-    return math.sqrt(v) * geo
+    return TwistOff(mat, pipe, pressure_pa, wob_n).torque(radius_of_curvature_m)
+
+
+class TwistOff:
+    """`twist_off_torque` at a fixed pressure and WOB: the parts that do not depend on the
+    bending worked out once, for a limit the supervisor checks every tick."""
+
+    def __init__(self, mat: Material, pipe: PipeGeometry, pressure_pa: float, wob_n: float):
+        self.mat = mat
+        self.r = pipe.od_m / 2.0
+        self.sr, self.st, self.szp = wall_stresses(pipe, pressure_pa, self.r)
+        self.sz_wob = abs(wob_n) / pipe.area_m2
+        self.two_yield2 = 2.0 * mat.yield_pa**2
+        self.geo = math.pi / 16.0 * (pipe.od_m**2 - pipe.id_m**2) * (pipe.od_m + pipe.id_m)
+
+    def torque(self, radius_of_curvature_m: float) -> float:
+        """Largest torque (N·m) with the pipe bent to radius RC (m; inf = straight)."""
+        sr, st = self.sr, self.st
+        sz = self.szp + bending_stress(self.mat, radius_of_curvature_m, self.r) + self.sz_wob
+        bracket = (sz - st) ** 2 + (st - sr) ** 2 + (sr - sz) ** 2
+        v = (self.two_yield2 - bracket) / 6.0
+        if v <= 0.0:
+            return 0.0
+        return math.sqrt(v) * self.geo
 
 
 # ----------------------------------------------------------------------------- limits
@@ -302,16 +317,13 @@ class DrillStringLimits:
     def burst_tripping_pa(self) -> float:
         return burst_pressure(self.material, self.pipe, 2.0)
 
+    @cached_property
+    def _twist_off(self) -> TwistOff:
+        return TwistOff(self.material, self.pipe, self.design_pressure_pa, self.design_wob_n)
+
     def twist_off_torque_at_radius_nm(self, radius_of_curvature_m: float) -> float:
         """Allowed torque (N·m) of the pipe bent to radius RC (m; inf = straight)."""
-        t = twist_off_torque(
-            self.material,
-            self.pipe,
-            radius_of_curvature_m,
-            self.design_pressure_pa,
-            self.design_wob_n,
-        )
-        return t / self.twist_off_safety_factor
+        return self._twist_off.torque(radius_of_curvature_m) / self.twist_off_safety_factor
 
     def twist_off_torque_at_dls_nm(self, dls_rad_m: float) -> float:
         """Allowed torque (N·m) at dogleg severity `dls_rad_m` (rad/m)."""

@@ -53,6 +53,7 @@ class Steering:
     def reset(self) -> None:
         self.tracker.reset()
         self._last: Demand | None = None
+        self._out: Demand | None = None  # the last Demand handed out (phi_ref unwrapped)
         self._due = -math.inf
 
     def demand(self, t_s: float, phase: str, fix: Fix, est: Estimate, next_target: int) -> Demand:
@@ -71,6 +72,10 @@ class Steering:
         last = self._last
         if last.phi_ref is None:
             return last
-        return Demand(
-            last.track, last.aim_i, last.dls_required_rad_m, unwrap_near(last.phi_ref, est.x[3])
-        )
+        phi_ref = unwrap_near(last.phi_ref, est.x[3])
+        out = self._out
+        if out is None or out.track is not last.track or out.phi_ref != phi_ref:
+            # a new Demand only when the reference or its turn changes (a frozen record: the
+            # same one serves the ticks in between)
+            out = self._out = Demand(last.track, last.aim_i, last.dls_required_rad_m, phi_ref)
+        return out

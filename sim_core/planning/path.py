@@ -7,6 +7,7 @@ builders in `spline.py`, `circle.py` (and any builder registered in `PATH_BUILDE
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -55,6 +56,17 @@ class ReferencePath:
         object.__setattr__(self, "warnings", tuple(self.warnings))
         object.__setattr__(self, "info", dict(self.info))
         object.__setattr__(self, "_kappa", _vertex_curvature(p, s))
+        # per-path constants of the queries the loop makes (the same numbers, worked out once)
+        seg = p[1:] - p[:-1]
+        seg_len = s[1:] - s[:-1]
+        for a in (seg, seg_len):
+            a.setflags(write=False)
+        object.__setattr__(self, "_seg", seg)
+        object.__setattr__(self, "_seg_len", seg_len)
+        object.__setattr__(self, "_seg_len2", seg_len**2)
+        object.__setattr__(self, "_s_list", s.tolist())
+        object.__setattr__(self, "_length", float(s[-1]))
+        object.__setattr__(self, "_tangents", {})
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -86,15 +98,15 @@ class ReferencePath:
     @property
     def length_m(self) -> float:
         """Total arc length, m."""
-        return float(self.s_m[-1])
+        return self._length  # type: ignore[attr-defined]
 
     def point_at(self, s: float) -> np.ndarray:
         """Point (3,) in {I} at arc length s (m), linear between samples, s clamped to [0, L]."""
-        sc = min(max(float(s), 0.0), self.length_m)
+        sc = min(max(float(s), 0.0), self._length)  # type: ignore[attr-defined]
         i = self._segment(sc)
-        s0, s1 = self.s_m[i], self.s_m[i + 1]
+        s0, s1 = self._s_list[i], self._s_list[i + 1]  # type: ignore[attr-defined]
         w = (sc - s0) / (s1 - s0)
-        return self.points_i[i] + w * (self.points_i[i + 1] - self.points_i[i])
+        return self.points_i[i] + w * self._seg[i]  # type: ignore[attr-defined]
 
     def points_at(self, s: np.ndarray) -> np.ndarray:
         """`point_at` for each arc length of s (k,): points (k, 3) in {I}, the same numbers."""
@@ -107,14 +119,21 @@ class ReferencePath:
         return p0 + w[:, None] * (self.points_i[i + 1] - p0)
 
     def _segment(self, s: float) -> int:
-        i = int(np.searchsorted(self.s_m, float(s), side="right")) - 1
+        i = bisect.bisect_right(self._s_list, float(s)) - 1  # type: ignore[attr-defined]
         return min(max(i, 0), len(self.s_m) - 2)
 
     def tangent_at(self, s: float) -> np.ndarray:
-        """Unit tangent (3,) in {I} of the sample segment holding s (m; clamped to the path)."""
+        """Unit tangent (3,) in {I} of the sample segment holding s (m; clamped to the path);
+        read-only (one array per segment, worked out on first use)."""
         i = self._segment(s)
-        d = self.points_i[i + 1] - self.points_i[i]
-        return d / np.linalg.norm(d)
+        cache = self._tangents  # type: ignore[attr-defined]
+        t = cache.get(i)
+        if t is None:
+            d = self._seg[i]  # type: ignore[attr-defined]
+            t = d / np.linalg.norm(d)
+            t.setflags(write=False)
+            cache[i] = t
+        return t
 
     def curvature_at(self, s: float) -> float:
         """Curvature (rad/m) at s, from the turning angles of the dense samples (interpolated)."""
@@ -147,14 +166,14 @@ class ReferencePath:
             lo = min(max(float(s_hint) - max(back_m, 0.0), 0.0), self.length_m)
             hi = min(max(float(s_hint) + max(w, 0.0), lo), self.length_m)
             # only the segments that overlap [lo, hi]
-            i0 = max(int(np.searchsorted(self.s_m, lo, side="right")) - 1, 0)
-            i1 = min(int(np.searchsorted(self.s_m, hi, side="left")), n_seg)
+            i0 = max(bisect.bisect_right(self._s_list, lo) - 1, 0)  # type: ignore[attr-defined]
+            i1 = min(bisect.bisect_left(self._s_list, hi), n_seg)  # type: ignore[attr-defined]
             i1 = max(i1, i0 + 1)
         a = self.points_i[i0:i1]
-        d = self.points_i[i0 + 1 : i1 + 1] - a
+        d = self._seg[i0:i1]  # type: ignore[attr-defined]
         s0 = self.s_m[i0:i1]
-        seg_len = self.s_m[i0 + 1 : i1 + 1] - s0
-        t = np.einsum("ij,ij->i", p - a, d) / seg_len**2
+        seg_len = self._seg_len[i0:i1]  # type: ignore[attr-defined]
+        t = np.einsum("ij,ij->i", p - a, d) / self._seg_len2[i0:i1]  # type: ignore[attr-defined]
         if s_hint is None:
             t = np.clip(t, 0.0, 1.0)
         else:
