@@ -119,6 +119,12 @@ def rot_i_body(phi: float, theta: float, psi: float) -> np.ndarray:
     return R_I_IC @ rot_ic_body(phi, theta, psi)
 
 
+def norm(v: np.ndarray) -> float:
+    """Length of a vector (1-D array): `np.linalg.norm`'s number (it is √(v·v) too) without
+    its overhead, for the loop."""
+    return math.sqrt(float(v @ v))
+
+
 # ----------------------------------------------------------------------------- angles
 def wrap_to_pi(a):
     """Wrap angle(s) to [−π, π)."""
@@ -133,10 +139,11 @@ def unwrap_near(angle: float, reference: float) -> float:
 def inclination_azimuth(t_i: np.ndarray) -> tuple[float, float]:
     """Hole tangent in {I} → (inclination, azimuth) in rad; azimuth in [0, 2π), 0 when vertical."""
     t = np.asarray(t_i, dtype=float)
-    n = float(np.linalg.norm(t))
-    tz = max(-1.0, min(1.0, t[2] / n))
+    n = norm(t)
+    tx, ty, tz = t.tolist()
+    tz = max(-1.0, min(1.0, tz / n))
     inc = math.acos(tz)
-    az = math.atan2(t[1], t[0]) % TWO_PI if math.hypot(t[0], t[1]) > 1e-12 * n else 0.0
+    az = math.atan2(ty, tx) % TWO_PI if math.hypot(tx, ty) > 1e-12 * n else 0.0
     return inc, az
 
 

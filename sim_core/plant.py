@@ -144,10 +144,10 @@ class Plant:
 
     # --------------------------------------------------------------- ROP and torque (SPEC §3)
     def _rop_and_torque(self, motor_ready: bool) -> tuple[float, float]:
-        r = self.sc.rop
-        wob = self.x[6]
         if not (motor_ready and self.on_bottom):
             return 0.0, 0.0
+        r = self.sc.rop
+        wob = self.x[6]
         if self.jammed:
             return 0.0, 3.0 * r.torque_nm_at_nominal
         if r.model == "thesis":
@@ -169,7 +169,7 @@ class Plant:
         if self.jammed and not self.on_bottom:
             self.jammed = False
         rop, self.torque = self._rop_and_torque(motor_ready)
-        params = self.params
+        params = self.store.params
         p_hm_next = self.p_hm + dt * hoist_speed_m_s(self.hm_rpm, params)
         # the bit cannot drill past where the string holds it
         self.rop = max(0.0, min(rop, (p_hm_next - self.l_drilled) / dt))
@@ -216,5 +216,5 @@ class Plant:
             torque_nm=self.torque,
             jammed=self.jammed,
             on_bottom=self.on_bottom,
-            motor_ready=self.motor_on_time >= self.sc.rig.downhole_motor_spinup_s,
+            motor_ready=self.motor_on_time >= self._spinup_s,
         )

@@ -85,8 +85,8 @@ class ShadowModel:
 
     def _predicted_reading(self, est: Estimate) -> tuple[float, float]:
         """The IMU's (inclination, azimuth) the model predicts, with the estimated bias."""
-        phi, theta, psi = (float(v) for v in self.plant.x[3:6])
-        th_m, ps_m = gravity_tilt_angles(phi, theta, psi, [float(b) for b in est.acc_bias])
+        phi, theta, psi = self.plant.x[3:6].tolist()
+        th_m, ps_m = gravity_tilt_angles(phi, theta, psi, est.acc_bias.tolist())
         return tool_axis_angles(th_m, ps_m)
 
     def _alarms(self, means: dict[str, float], inc_now: float) -> list[str]:

@@ -7,9 +7,12 @@ import numpy as np
 SYM3 = ("xx", "yy", "zz", "xy", "xz", "yz")  # a symmetric 3×3 matrix by its six entries
 
 
+_ROWS, _COLS = (0, 1, 2, 0, 0, 1), (0, 1, 2, 1, 2, 2)  # the entries of SYM3
+
+
 def sym3_parts(m: np.ndarray) -> np.ndarray:
     """(xx, yy, zz, xy, xz, yz) of a symmetric 3×3 matrix."""
-    return np.array([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]], dtype=float)
+    return np.asarray(m, dtype=float)[_ROWS, _COLS]
 
 
 def sym3_matrix(v: np.ndarray) -> np.ndarray:

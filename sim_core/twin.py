@@ -150,7 +150,8 @@ class Twin:
 
     @property
     def done(self) -> bool:
-        return self.terminated or self.truncated
+        """Terminated or truncated."""
+        return self.supervisor.mode in END_MODES or self.t >= self.sc.max_sim_time_s
 
     # ------------------------------------------------------------------ rig-floor actions
     def jam(self) -> None:

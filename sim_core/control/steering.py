@@ -19,7 +19,7 @@ import numpy as np
 from sim_core.config import Scenario
 from sim_core.control.directional_pid import steering_demand
 from sim_core.estimation import Estimate
-from sim_core.frames import unwrap_near
+from sim_core.frames import norm, unwrap_near
 from sim_core.navigation import Fix
 from sim_core.planning import ReferencePath, ReferenceTracker, TrackPoint
 
@@ -64,7 +64,7 @@ class Steering:
             aim = track.ref_i
             if self.cfg.target_aim and next_target < len(self.targets_i):
                 tgt = self.targets_i[next_target]
-                if float(np.linalg.norm(tgt - fix.bit_i)) < 2.0 * self.cfg.lookahead_m:
+                if norm(tgt - fix.bit_i) < 2.0 * self.cfg.lookahead_m:
                     aim = tgt
             dls_req, phi_ref = steering_demand(fix.bit_i, fix.tangent_i, aim, est)
             self._last = Demand(track, aim, dls_req, phi_ref)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim_core.frames import body_axis_ic, roll_for_bend_direction, unwrap_near
+from sim_core.frames import body_axis_ic, norm, roll_for_bend_direction, unwrap_near
 
 #: |e⊥| (m) below which there is no direction to steer to and φ is kept.
 E_PERP_EPS_M = 1e-12
@@ -28,7 +28,7 @@ def tool_face_reference(
     e = np.asarray(ref_c, dtype=float).reshape(3) - np.asarray(bit_c, dtype=float).reshape(3)
     axis = np.array(body_axis_ic(theta, psi), dtype=float)
     e_perp = e - float(e @ axis) * axis
-    if float(np.linalg.norm(e_perp)) <= E_PERP_EPS_M:
+    if norm(e_perp) <= E_PERP_EPS_M:
         return float(phi_now)
     phi_r = roll_for_bend_direction(theta, psi, e_perp)
     if not np.isfinite(phi_r):

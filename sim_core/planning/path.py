@@ -130,7 +130,7 @@ class ReferencePath:
         t = cache.get(i)
         if t is None:
             d = self._seg[i]  # type: ignore[attr-defined]
-            t = d / np.linalg.norm(d)
+            t = d / math.sqrt(float(d @ d))  # np.linalg.norm's number
             t.setflags(write=False)
             cache[i] = t
         return t

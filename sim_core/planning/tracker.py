@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim_core.frames import norm
 from sim_core.planning.path import ReferencePath
 
 #: How far (m) the progress may slip back between updates.
@@ -96,7 +97,7 @@ class ReferenceTracker:
             self._s = s
         closest = self._point_ext(s)
         tangent = path.tangent_at(min(s, L))
-        ct = float(np.linalg.norm(p - closest))
+        ct = norm(p - closest)
         look = min(
             max(self.lookahead_m + self.gain_ct * ct, self.min_lookahead_m), self.max_lookahead_m
         )
