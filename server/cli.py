@@ -60,7 +60,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = twin.run(progress=None if args.quiet else _progress_printer())
     if not args.quiet and sys.stderr.isatty():
         print(file=sys.stderr)
-    files = write_outputs(result, out, plots=not args.no_plots, scenario=sc)
+    files = write_outputs(result, out, plots=not args.no_plots, scenario=sc, concurrent=True)
     print_summary(result.summary, files)
     return 0
 

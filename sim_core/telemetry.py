@@ -292,28 +292,79 @@ def _names(prefix: str, parts: tuple[str, ...] | None, n: int) -> tuple[str, ...
 def _flat_record(out: dict, prefix: str, record: Any) -> None:
     for name, key, parts in _plan(type(record), prefix):
         v = getattr(record, name)
-        if type(v) in _SCALARS:
+        how = _HOW.get(type(v))
+        if how is None:
+            how = _how(type(v))
+        if how is _keep:
             out[key] = v
         else:
-            _flat_into(out, key, v, parts)
+            how(out, key, v, parts)
+
+
+def _keep(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    out[prefix] = v
+
+
+def _none(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    out[prefix] = math.nan
+
+
+def _bool(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    out[prefix] = int(v)
+
+
+def _ndarray(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    if v.ndim == 1:
+        out.update(zip(_names(prefix, parts, len(v)), v.tolist(), strict=True))
+    else:
+        out.update(zip(_names(prefix, parts, len(v)), v, strict=True))
+
+
+def _sequence(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    out.update(zip(_names(prefix, parts, len(v)), v, strict=True))
+
+
+def _list(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    for k, item in enumerate(v, start=1):
+        _flat_into(out, f"{prefix}_{k}", item, None)
+
+
+def _record(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    _flat_record(out, prefix, v)
+
+
+#: how a value of each type is flattened (`_how`), worked out once per type
+_HOW: dict[type, Any] = {}
+
+
+def _how(t: type):
+    """The flattening of a value of type `t`: the rule of `flatten`, decided by the type alone
+    (a None, a 1-D or other array, a bool, a list, a tuple, a record, or a scalar kept)."""
+    if t in _SCALARS:
+        how = _keep
+    elif t is type(None):
+        how = _none
+    elif issubclass(t, np.ndarray):
+        how = _ndarray
+    elif issubclass(t, bool | np.bool_):
+        how = _bool
+    elif issubclass(t, list):
+        how = _list
+    elif issubclass(t, tuple):
+        how = _sequence
+    elif dataclasses.is_dataclass(t):
+        how = _record
+    else:
+        how = _keep
+    _HOW[t] = how
+    return how
 
 
 def _flat_into(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
-    if v is None:
-        out[prefix] = math.nan
-    elif isinstance(v, np.ndarray) and v.ndim == 1:
-        out.update(zip(_names(prefix, parts, len(v)), v.tolist(), strict=True))
-    elif isinstance(v, bool | np.bool_):
-        out[prefix] = int(v)
-    elif isinstance(v, list):
-        for k, item in enumerate(v, start=1):
-            _flat_into(out, f"{prefix}_{k}", item, None)
-    elif isinstance(v, np.ndarray | tuple):
-        out.update(zip(_names(prefix, parts, len(v)), v, strict=True))
-    elif dataclasses.is_dataclass(v):
-        _flat_record(out, prefix, v)
-    else:
-        out[prefix] = v
+    how = _HOW.get(type(v))
+    if how is None:
+        how = _how(type(v))
+    how(out, prefix, v, parts)
 
 
 def flatten(record: Any) -> dict:

@@ -1,11 +1,22 @@
 """Writing a run's files into one directory: summary.json, the Frame time series
 (timeseries.csv), scenario.json, the PNG plots, the definitive survey (survey.csv) and the
-end-of-well report (report.html)."""
+end-of-well report (report.html).
+
+The time series (the largest file: every Frame field, one row a tick) and the rest (plots and
+report) do not depend on each other; `write_outputs(..., concurrent=True)` writes the time series
+in a forked child process while this one draws, where the platform forks and only one thread
+runs (the command line), and one after the other otherwise. The files are the same either way.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
+import multiprocessing
+import sys
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -44,19 +55,82 @@ def write_timeseries_csv(rows: list[dict], path: Path) -> None:
         w.writerows([r.get(k, "") for k in fields] for r in rows)
 
 
+def _forking() -> bool:
+    """A child can be forked safely here: the platform forks and no other Python thread runs."""
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+
+
+def _child_writes(send, write: Callable[[], None]) -> None:
+    try:
+        write()
+    except BaseException as exc:  # handed to the parent, which raises it
+        try:
+            send.send(exc)
+        except Exception:  # an exception that does not pickle: its text
+            send.send(RuntimeError(f"{type(exc).__name__}: {exc}"))
+        raise SystemExit(1) from None
+    send.send(None)
+
+
+def start_writing(write: Callable[[], None], concurrent: bool) -> Callable[[], None]:
+    """Run `write()` in a forked child when `concurrent` and `_forking()` (otherwise at once,
+    here); returns `wait()`, which waits for it and raises what it raised."""
+    if not (concurrent and _forking()):
+        write()
+        return lambda: None
+    for stream in (sys.stdout, sys.stderr):  # else the child would write their buffers again
+        if stream is not None:
+            stream.flush()
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    child = ctx.Process(target=_child_writes, args=(send, write), daemon=True)
+    child.start()
+    send.close()
+
+    def wait() -> None:
+        try:
+            outcome = recv.recv()
+        except EOFError:  # the child died without a word
+            outcome = RuntimeError(f"the writing process ended with code {child.exitcode}")
+        finally:
+            child.join()
+            recv.close()
+        if outcome is not None:
+            raise outcome
+
+    return wait
+
+
 def write_outputs(
-    result: RunResult, out: Path, plots: bool = True, scenario: Scenario | None = None
+    result: RunResult,
+    out: Path,
+    plots: bool = True,
+    scenario: Scenario | None = None,
+    concurrent: bool = False,
 ) -> list[Path]:
     """Write summary.json, timeseries.csv, scenario.json (with `scenario`), the PNG plots (with
-    `plots`), survey.csv and report.html into `out`; returns the files in that order."""
+    `plots`), survey.csv and report.html into `out`; returns the files in that order.
+    `concurrent`: the time series in a child process meanwhile, where that is safe (see the
+    module's note)."""
     out.mkdir(parents=True, exist_ok=True)
-    files = []
-    p = out / "summary.json"
-    dump_json(result.summary, p)
-    files.append(p)
-    p = out / "timeseries.csv"
-    write_timeseries_csv(result.rows, p)
-    files.append(p)
+    timeseries = out / "timeseries.csv"
+    wait = start_writing(lambda: write_timeseries_csv(result.rows, timeseries), concurrent)
+    try:
+        files = _write_the_rest(result, out, plots, scenario)
+    except BaseException:
+        with contextlib.suppress(Exception):  # the first failure is the one to report
+            wait()
+        raise
+    wait()
+    return [files[0], timeseries, *files[1:]]
+
+
+def _write_the_rest(
+    result: RunResult, out: Path, plots: bool, scenario: Scenario | None
+) -> list[Path]:
+    """Everything but the time series: summary.json, scenario.json, plots, survey, report."""
+    files = [out / "summary.json"]
+    dump_json(result.summary, files[0])
     if scenario is not None:
         p = out / "scenario.json"
         p.write_text(scenario.model_dump_json(indent=2))

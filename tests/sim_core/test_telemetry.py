@@ -50,3 +50,63 @@ def test_flattening_names_vectors_records_and_lists_by_one_rule():
     none_field = next(fr for fr in result.frames if fr.phi_ref is None)
     assert math.isnan(flatten(none_field)["phi_ref"])
     assert all(not isinstance(v, (list, tuple, np.ndarray, dict)) for v in row.values())
+
+
+def _plain_flatten(record) -> dict:
+    """The flattening rule written plainly (one isinstance test after another), to hold
+    `flatten`'s per-type dispatch to: the same columns, in the same order, of the same values
+    and types."""
+    out: dict = {}
+
+    def into(prefix, v, parts):
+        if v is None:
+            out[prefix] = math.nan
+        elif isinstance(v, np.ndarray) and v.ndim == 1:
+            out.update(zip(names(prefix, parts, len(v)), v.tolist(), strict=True))
+        elif isinstance(v, bool | np.bool_):
+            out[prefix] = int(v)
+        elif isinstance(v, list):
+            for k, item in enumerate(v, start=1):
+                into(f"{prefix}_{k}", item, None)
+        elif isinstance(v, np.ndarray | tuple):
+            out.update(zip(names(prefix, parts, len(v)), v, strict=True))
+        elif dataclasses.is_dataclass(v):
+            rec(prefix, v)
+        else:
+            out[prefix] = v
+
+    def names(prefix, parts, n):
+        return [f"{prefix}_{k}" for k in (parts if parts and len(parts) == n else range(n))]
+
+    def rec(prefix, r):
+        for f in dataclasses.fields(r):
+            key = f"{prefix}_{f.name}" if prefix else f.name
+            v = getattr(r, f.name)
+            if type(v) in (float, int, str):
+                out[key] = v
+            else:
+                into(key, v, f.metadata.get("parts"))
+
+    rec("", record)
+    return out
+
+
+def _same(a, b) -> bool:
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, np.ndarray):  # a row of a matrix field (`zip` over its first axis)
+        return np.array_equal(a, b, equal_nan=True)
+    return a == b or (a != a and b != b)
+
+
+def test_flatten_keeps_the_plain_rule_on_every_frame_of_a_run():
+    result, rows = _surveyed_rows()
+    kinds = set()
+    for frame, row in zip(result.frames, rows, strict=True):
+        want = _plain_flatten(frame)
+        assert list(row) == list(want), f"columns differ at t = {frame.t_s} s"
+        bad = [k for k in want if not _same(row[k], want[k])]
+        assert not bad, f"values differ at t = {frame.t_s} s: {bad[:5]}"
+        kinds.update(type(v) for v in row.values())
+    # the run exercises every kind of value a row holds
+    assert {float, int, str, np.float64} <= kinds

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
+import os
+import threading
 
 import pytest
 
-from server.outputs.run_files import write_outputs
+from server.outputs import run_files
+from server.outputs.run_files import write_outputs, write_timeseries_csv
 from sim_core.telemetry import frame_columns
 from tests.conftest import surveyed_run
 
@@ -58,3 +62,77 @@ def test_summary_json_says_which_nmpc_path_ran(tmp_path, monkeypatch, jit, kerne
     )
     write_outputs(Twin(sc).run(), tmp_path, plots=False)
     assert json.loads((tmp_path / "summary.json").read_text())["controller_kernel"] == kernel
+
+
+def _plain_timeseries_csv(rows: list[dict]) -> bytes:
+    """timeseries.csv as the csv module writes it from the rows, cell by cell."""
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    cols = frame_columns(rows)
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([r.get(k, "") for k in cols])
+    return buf.getvalue().encode()
+
+
+def _files(d) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+
+
+def test_the_time_series_is_the_csv_of_the_rows(tmp_path):
+    r = surveyed_run()
+    write_timeseries_csv(r.rows, tmp_path / "t.csv")
+    assert (tmp_path / "t.csv").read_bytes() == _plain_timeseries_csv(r.rows)
+
+
+def test_concurrent_writing_gives_the_same_files_from_a_child(tmp_path, monkeypatch):
+    r = surveyed_run()
+    one, two = tmp_path / "one", tmp_path / "two"
+    listed_one = write_outputs(r, one, plots=True, scenario=r.scenario)
+    writer = run_files.write_timeseries_csv
+
+    def noting_the_process(rows, path):  # which process wrote the time series
+        (tmp_path / "writer.pid").write_text(str(os.getpid()))
+        writer(rows, path)
+
+    monkeypatch.setattr(run_files, "write_timeseries_csv", noting_the_process)
+    listed_two = write_outputs(r, two, plots=True, scenario=r.scenario, concurrent=True)
+    if run_files._forking():
+        assert int((tmp_path / "writer.pid").read_text()) != os.getpid()
+    assert [p.name for p in listed_two] == [p.name for p in listed_one]
+    assert [p.name for p in listed_two][:3] == ["summary.json", "timeseries.csv", "scenario.json"]
+    a, b = _files(one), _files(two)
+    assert a.keys() == b.keys() and len(a) == 7
+    a.pop("summary.json"), b.pop("summary.json")  # the same dict, written twice
+    assert a == b
+    assert (two / "summary.json").read_text() == (one / "summary.json").read_text()
+
+
+def test_a_failure_in_the_writing_child_is_raised_here(tmp_path):
+    r = surveyed_run()
+    (tmp_path / "timeseries.csv").mkdir()  # cannot be written as a file
+    with pytest.raises(IsADirectoryError):
+        write_outputs(r, tmp_path, plots=False, concurrent=True)
+    assert (tmp_path / "report.html").exists()  # the rest was written meanwhile
+
+
+def test_with_another_thread_running_the_time_series_is_written_here(tmp_path, monkeypatch):
+    r = surveyed_run()
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not run_files._forking()
+        pids = []
+        writer = run_files.write_timeseries_csv
+        monkeypatch.setattr(
+            run_files,
+            "write_timeseries_csv",
+            lambda rows, path: (pids.append(os.getpid()), writer(rows, path)),
+        )
+        write_outputs(r, tmp_path, plots=False, concurrent=True)
+        assert pids == [os.getpid()]
+    finally:
+        stop.set()
+        t.join()
+    assert (tmp_path / "timeseries.csv").read_bytes() == _plain_timeseries_csv(r.rows)
