@@ -221,7 +221,7 @@ def print_table(columns: dict[str, dict], repeat: int) -> None:
     first = next(iter(columns.values()))
     ticks, sim_t = first["ticks"], first["sim_t"]
     print(f"{ticks} ticks, {sim_t:.0f} s simulated (seeds 0–{repeat - 1})")
-    w = max(22, *(len(k) + 2 for k in columns))
+    w = max(12, *(len(k) + 2 for k in columns))
     print(f"{'':34s}" + "".join(f"{label:>{w}s}" for label in columns))
     print(f"{'plant kernel':34s}" + "".join(f"{c['kernel']:>{w}s}" for c in columns.values()))
     med = {label: statistics.median(c["rates"]) for label, c in columns.items()}
