@@ -37,7 +37,7 @@ def steering_demand(
     if aim_i is None:
         return 0.0, None
     arc = arc_to_target(bit_i, tangent_i, aim_i)
-    if arc.along_m <= 0.0 or not np.any(arc.bend_dir_i):
+    if arc.along_m <= 0.0 or not arc.bend_dir_i.any():
         return 0.0, None
     # the thesis's angle reference (eq. 6.34–6.36), pointed along the arc's bend direction
     phi, theta, psi = est.x[3], est.x[4], est.x[5]

@@ -8,6 +8,8 @@ bend towards it (`frames.roll_for_bend_direction`); near vertical both agree.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sim_core.frames import body_axis_ic, norm, roll_for_bend_direction, unwrap_near
@@ -31,6 +33,6 @@ def tool_face_reference(
     if norm(e_perp) <= E_PERP_EPS_M:
         return float(phi_now)
     phi_r = roll_for_bend_direction(theta, psi, e_perp)
-    if not np.isfinite(phi_r):
+    if not math.isfinite(phi_r):
         return float(phi_now)
     return float(unwrap_near(phi_r, float(phi_now)))

@@ -174,14 +174,15 @@ class ReferencePath:
         s0 = self.s_m[i0:i1]
         seg_len = self._seg_len[i0:i1]  # type: ignore[attr-defined]
         t = np.einsum("ij,ij->i", p - a, d) / self._seg_len2[i0:i1]  # type: ignore[attr-defined]
+        # clip(x, 0, 1) as min(max(x, 0), 1): the same numbers, without np.clip's overhead
         if s_hint is None:
-            t = np.clip(t, 0.0, 1.0)
+            t = np.minimum(np.maximum(t, 0.0), 1.0)
         else:
-            t_lo = np.clip((lo - s0) / seg_len, 0.0, 1.0)
-            t_hi = np.clip((hi - s0) / seg_len, 0.0, 1.0)
+            t_lo = np.minimum(np.maximum((lo - s0) / seg_len, 0.0), 1.0)
+            t_hi = np.minimum(np.maximum((hi - s0) / seg_len, 0.0), 1.0)
             t = np.minimum(np.maximum(t, t_lo), t_hi)
-        q = a + t[:, None] * d
-        dist2 = np.einsum("ij,ij->i", p - q, p - q)
+        r = p - (a + t[:, None] * d)
+        dist2 = np.einsum("ij,ij->i", r, r)
         k = int(np.argmin(dist2))
         return float(s0[k] + t[k] * seg_len[k])
 
