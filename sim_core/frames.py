@@ -131,6 +131,11 @@ def wrap_to_pi(a):
     return (np.asarray(a) + math.pi) % TWO_PI - math.pi
 
 
+def wrap_angle(a: float) -> float:
+    """`wrap_to_pi` of one float (the same number: Python's % and numpy's agree), rad."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
 def unwrap_near(angle: float, reference: float) -> float:
     """angle + 2πn with the integer n that brings it nearest to `reference` (thesis eq. 6.35–6.36)."""
     return angle + TWO_PI * round((reference - angle) / TWO_PI)
