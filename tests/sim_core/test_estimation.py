@@ -75,6 +75,25 @@ def test_a_bent_angle_change_reaches_the_filter_without_a_rebuild():
     assert (est._fn, est._fn.fn, est._model_fn) == built  # nothing was rebuilt
 
 
+@pytest.mark.parametrize(
+    ("backend", "fast"), [("casadi", True), ("casadi", False), ("filterpy", False)]
+)
+def test_an_estimate_stays_as_it_was_taken(backend, fast):
+    """An estimate views the filter's arrays (no copies): the steps after it, a predict-only
+    step and a survey station replace the filter's mean and covariance, never write into them."""
+    est = EKFEstimator(EstimatorConfig(backend=backend), PARAMS, 0.1, 10.0, NOISY, fast=fast)
+    m = Measurement(0.0, 0.03, 0.0, 30.0, 0.0, 0.0, 30.0, 0.2, 0.01, 0.0)
+    first = est.step(m)
+    kept = {k: np.array(getattr(first, k)) for k in ("x", "bias", "p_diag", "p", "acc_bias")}
+    for k in range(20):
+        m.t_s, m.hm_pos_m, m.imu_phi = 0.1 * k, 0.03 + 1e-4 * k, 0.2 + 0.01 * k
+        est.step(m, update=k % 3 != 0)
+    est.station_update(np.array([0.3, 0.02, 0.01]), 50)
+    for k, v in kept.items():
+        np.testing.assert_array_equal(getattr(first, k), v, err_msg=k)
+    assert not np.array_equal(est.estimate().p, kept["p"])
+
+
 def test_two_filters_on_two_threads_do_not_share_buffers():
     """Each filter calls its CasADi function through its own buffers (twins on threads)."""
     m = Measurement(0.0, 0.03, 0.0, 30.0, 0.0, 0.0, 30.0, 0.2, 0.01, 0.0)

@@ -10,15 +10,18 @@ from hypothesis import strategies as st
 
 from sim_core.frames import (
     bit_direction_i,
+    bit_direction_i_xyz,
     bit_direction_ic,
     control_to_inertial,
     inclination_azimuth,
     inertial_to_control,
+    norm,
     roll_for_bend_direction,
     rot_ic_body,
     rot_y,
     tangent_from_inclination_azimuth,
     unwrap_near,
+    wrap_angle,
     wrap_to_pi,
 )
 
@@ -76,3 +79,16 @@ def test_roll_for_bend_direction_inverts_the_bend(theta, psi, phi):
     r0 = rot_ic_body(0.0, theta, psi)
     bend_c = r0 @ np.array([0.0, math.sin(phi), -math.cos(phi)])
     assert abs(wrap_to_pi(roll_for_bend_direction(theta, psi, bend_c) - phi)) < 1e-9
+
+
+@settings(max_examples=300)
+@given(vec, st.floats(-1e3, 1e3, allow_nan=False), ang, ang, ang, st.floats(0.0, 0.2))
+def test_the_loops_scalar_forms_give_numpys_numbers(v, a, phi, theta, psi, alpha):
+    """The loop's cheaper forms are the same numbers, bit for bit (the golden runs rest on it)."""
+    x = np.array(v, dtype=float)
+    assert norm(x) == float(np.linalg.norm(x))
+    assert wrap_angle(a) == float(wrap_to_pi(a))
+    assert np.array_equal(
+        np.array(bit_direction_i_xyz(phi, theta, psi, alpha)),
+        bit_direction_i(phi, theta, psi, alpha),
+    )

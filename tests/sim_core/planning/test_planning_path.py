@@ -86,3 +86,19 @@ def test_points_at_is_point_at_for_each_arc_length():
     rng = np.random.default_rng(1)
     s = np.concatenate([rng.uniform(-0.2, p.length_m + 0.2, 500), p.s_m, [0.0, p.length_m]])
     assert np.array_equal(p.points_at(s), np.array([p.point_at(x) for x in s]))
+
+
+def test_queries_on_the_paths_constants_are_the_numbers_worked_out_afresh():
+    """point_at, tangent_at and the arc-length search read the path's per-run constants
+    (segments, lengths, tangents once worked out): the same numbers as from the points."""
+    path = _circle(radius=0.3, n=301)
+    p, s = path.points_i, path.s_m
+    for q in np.linspace(-0.1, path.length_m + 0.1, 97):
+        i = min(max(int(np.searchsorted(s, q, side="right")) - 1, 0), len(s) - 2)
+        sc = min(max(q, 0.0), path.length_m)
+        w = (sc - s[i]) / (s[i + 1] - s[i])
+        assert np.array_equal(path.point_at(q), p[i] + w * (p[i + 1] - p[i]))
+        d = p[i + 1] - p[i]
+        t = path.tangent_at(q)
+        assert np.array_equal(t, d / np.linalg.norm(d))
+        assert not t.flags.writeable  # one array per segment: shared, so read-only
