@@ -1,18 +1,24 @@
 """Start-up cost of the `drilltwin` command: `--help`, the imports of each subcommand, and the
 overhead of `drilltwin run` besides the run itself.
 
-    python benchmarks/bench_cli_startup.py [--repeat 5] [--scenario scenarios/s1-simple.yaml]
+    python benchmarks/bench_cli_startup.py [--repeat 5] [--scenario s3-competition-noisy.yaml] [--before DIR]
 
 Every figure comes from a fresh interpreter (`sys.executable`), as a user's shell would start
-one; the median of `--repeat` tries is printed. `drilltwin run` is split into its stages as
-`server.cli.cmd_run` does them: imports, loading the scenario and building the twin, the run
-(`Twin.run`), writing the files (with and without the plots), and the whole process.
+one; the median of `--repeat` tries is printed, in wall-clock time and in CPU time (user +
+system, of the process and of the child it forks to write the time series; less sensitive to a
+loaded machine). `drilltwin run` is split into its stages as `server.cli.cmd_run` does them:
+imports, loading the scenario and building the twin, the run (`Twin.run`), writing the files
+(with and without the plots), and the whole process.
+
+`--before DIR` measures a checkout of older code (its files, `PYTHONPATH=DIR`) the same way, in the
+same run, and prints it beside; without it the figures recorded in `BEFORE` are printed there.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -29,24 +35,98 @@ SUBCOMMAND_IMPORTS = {
     "serve": "import server.app",
 }
 
+#: this script's figures (wall s, CPU s) for the code before the time series was written
+#: concurrently and the flattening made faster (commit 300530a), S3 noisy seed 1, `--repeat 4
+#: --before <its checkout>` on the two shared cores (load average 2.4-3.9); printed beside
+#: today's when `--before` is not given
+BEFORE: dict[str, tuple[float, float | None]] = {
+    "python -c pass": (0.037, 0.036),
+    "drilltwin --help": (0.1, 0.097),
+    "imports of `run` (over python)": (0.918, 0.915),
+    "imports of `serve` (over python)": (1.879, 1.303),
+    "run (plots): imports": (1.101, 0.775),
+    "run (plots): scenario + twin": (0.776, 0.49),
+    "run (plots): the run": (3.025, 2.06),
+    "run (plots): writing": (5.25, 3.655),
+    "run (plots): besides the run": (7.127, 4.92),
+    "run (no plots): imports": (1.54, 0.76),
+    "run (no plots): scenario + twin": (0.733, 0.467),
+    "run (no plots): the run": (2.728, 1.768),
+    "run (no plots): writing": (6.204, 3.385),
+    "run (no plots): besides the run": (8.477, 4.613),
+    "drilltwin run, whole process": (11.273, 7.007),
+    "  of which besides Twin.run": (8.424, None),
+}
+
 _STAGES = """
-import json, sys, time
-time.perf_counter = time.process_time if sys.argv[4] == "cpu" else time.perf_counter
-t0 = time.perf_counter()
+import inspect, json, resource, sys, time
+
+def clock():
+    if sys.argv[4] == "wall":
+        return time.perf_counter()
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+t0 = clock()
 from server.outputs.console import print_summary
 from server.outputs.run_files import write_outputs
 from sim_core.config import load_scenario
 from sim_core.twin import Twin
-t1 = time.perf_counter()
+t1 = clock()
 sc = load_scenario(sys.argv[1])
 twin = Twin(sc)
-t2 = time.perf_counter()
+t2 = clock()
 result = twin.run()
-t3 = time.perf_counter()
-write_outputs(result, __import__("pathlib").Path(sys.argv[2]), plots=sys.argv[3] == "1", scenario=sc)
-t4 = time.perf_counter()
+t3 = clock()
+how = {"concurrent": True} if "concurrent" in inspect.signature(write_outputs).parameters else {}
+write_outputs(result, __import__("pathlib").Path(sys.argv[2]), plots=sys.argv[3] == "1", scenario=sc, **how)
+t4 = clock()
 print(json.dumps({"imports": t1 - t0, "build": t2 - t1, "run": t3 - t2, "write": t4 - t3}))
 """
+
+
+#: the writing taken apart, one piece after another in one process (CPU s)
+_PIECES = """
+import json, sys, time
+from pathlib import Path
+from server.outputs import run_files
+from server.outputs.end_of_well import write_report
+from server.outputs.plots import write_plots
+from server.outputs.survey_files import write_survey
+from sim_core.config import load_scenario
+from sim_core.twin import Twin
+sc = load_scenario(sys.argv[1])
+result = Twin(sc).run()
+out = Path(sys.argv[2])
+out.mkdir(parents=True)
+got = {}
+def piece(name, fn):
+    t = time.process_time()
+    v = fn()
+    got[name] = time.process_time() - t
+    return v
+rows = piece("the Frames flattened (telemetry.flatten)", lambda: result.rows)
+piece("timeseries.csv from the rows (csv module)", lambda: run_files.write_timeseries_csv(rows, out / "t.csv"))
+piece("summary.json, scenario.json", lambda: (run_files.dump_json(result.summary, out / "s.json"), sc.model_dump_json(indent=2)))
+piece("matplotlib imported", lambda: __import__("matplotlib.figure"))
+piece("path.png, drilling.png", lambda: write_plots(result, out))
+piece("survey.csv", lambda: write_survey(result, out / "survey.csv"))
+piece("report.html (the PNGs above inlined)", lambda: write_report(result, out / "r.html", plot_dir=out))
+print(json.dumps(got))
+"""
+
+
+def pieces(root: Path, scenario: str, tmp: Path) -> dict[str, float]:
+    """CPU seconds of each piece of the writing, one after another (`_PIECES`)."""
+    r = subprocess.run(
+        [sys.executable, "-c", _PIECES, scenario, str(tmp / "pieces")],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=root,
+        env=_env(root),
+    )
+    return json.loads(r.stdout.strip().splitlines()[-1])
 
 
 def _children_cpu() -> float:
@@ -54,78 +134,114 @@ def _children_cpu() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def _wall_cpu(cmd: list[str]) -> tuple[float, float]:
+def _env(root: Path) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(root)}
+
+
+def _wall_cpu(cmd: list[str], root: Path) -> tuple[float, float]:
     c0, t0 = _children_cpu(), time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
+    subprocess.run(cmd, check=True, capture_output=True, cwd=root, env=_env(root))
     return time.perf_counter() - t0, _children_cpu() - c0
 
 
-def median_wall(cmd: list[str], repeat: int) -> tuple[float, float]:
+def median_wall(cmd: list[str], repeat: int, root: Path = ROOT) -> tuple[float, float]:
     """Median wall time and median CPU time (user + system) of `cmd`, s."""
-    tries = [_wall_cpu(cmd) for _ in range(repeat)]
+    tries = [_wall_cpu(cmd, root) for _ in range(repeat)]
     return statistics.median(t[0] for t in tries), statistics.median(t[1] for t in tries)
+
+
+def stages(root: Path, scenario: str, plots: bool, clock: str, tries: int, tmp: Path) -> dict:
+    """Median seconds of each stage of `drilltwin run` (imports, build, run, write)."""
+    got = []
+    for k in range(tries):
+        out = tmp / f"stages-{plots}-{clock}-{k}"
+        r = subprocess.run(
+            [sys.executable, "-c", _STAGES, scenario, str(out), "1" if plots else "0", clock],
+            check=True,
+            capture_output=True,
+            text=True,
+            cwd=root,
+            env=_env(root),
+        )
+        got.append(json.loads(r.stdout.strip().splitlines()[-1]))
+    return {k: statistics.median(t[k] for t in got) for k in got[0]}
+
+
+def measure(root: Path, scenario: str, repeat: int) -> dict[str, tuple[float, float | None]]:
+    """Every figure of the table for the code in `root`: (wall s, CPU s)."""
+    py = sys.executable
+    fig: dict[str, tuple[float, float | None]] = {}
+    bare = median_wall([py, "-c", "pass"], repeat, root)
+    fig["python -c pass"] = bare
+    fig["drilltwin --help"] = median_wall([py, "-m", "server.cli", "--help"], repeat, root)
+    for name, stmt in SUBCOMMAND_IMPORTS.items():
+        t, c = median_wall([py, "-c", stmt], repeat, root)
+        fig[f"imports of `{name}` (over python)"] = (t - bare[0], c - bare[1])
+    tries = max(1, repeat // 2)
+    with tempfile.TemporaryDirectory() as tmp:
+        for plots in (True, False):
+            w, c = (stages(root, scenario, plots, k, tries, Path(tmp)) for k in ("wall", "cpu"))
+            label = "plots" if plots else "no plots"
+            for key, name in (("imports", "imports"), ("build", "scenario + twin")):
+                fig[f"run ({label}): {name}"] = (w[key], c[key])
+            fig[f"run ({label}): the run"] = (w["run"], c["run"])
+            fig[f"run ({label}): writing"] = (w["write"], c["write"])
+            fig[f"run ({label}): besides the run"] = (
+                w["imports"] + w["build"] + w["write"],
+                c["imports"] + c["build"] + c["write"],
+            )
+        whole = []
+        for k in range(tries):
+            out = Path(tmp) / f"cli-{k}"
+            c0, t0 = _children_cpu(), time.perf_counter()
+            subprocess.run(
+                [py, "-m", "server.cli", "run", scenario, "--out", str(out), "--quiet"],
+                check=True,
+                capture_output=True,
+                cwd=root,
+                env=_env(root),
+            )
+            wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
+            run_s = json.loads((out / "summary.json").read_text())["wall_time_s"]
+            whole.append((wall, cpu, wall - run_s))
+        fig["drilltwin run, whole process"] = (
+            statistics.median(x[0] for x in whole),
+            statistics.median(x[1] for x in whole),
+        )
+        fig["  of which besides Twin.run"] = (statistics.median(x[2] for x in whole), None)
+    return fig
+
+
+def _cell(v: tuple[float, float | None] | None) -> str:
+    if v is None:
+        return f"{'–':>17}"
+    wall, cpu = v
+    return f"{wall:7.3f}" + (f" ({cpu:6.3f})" if cpu is not None else " " * 9)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "s1-simple.yaml"))
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "s3-competition-noisy.yaml"))
+    ap.add_argument("--before", type=Path, help="a checkout of older code to measure beside")
     a = ap.parse_args()
-    py = sys.executable
-
-    print("wall time (CPU time: user + system, less sensitive to a loaded machine)")
-    bare, bare_cpu = median_wall([py, "-c", "pass"], a.repeat)
-    helps, helps_cpu = median_wall([py, "-m", "server.cli", "--help"], a.repeat)
-    print(f"python -c pass                 {bare:6.3f} s ({bare_cpu:.3f} s) the interpreter alone")
-    print(f"drilltwin --help               {helps:6.3f} s ({helps_cpu:.3f} s) target ≤ 0.3 s")
-    for name, stmt in SUBCOMMAND_IMPORTS.items():
-        t, c = median_wall([py, "-c", stmt], a.repeat)
-        print(
-            f"imports of `drilltwin {name:<5}`   {t - bare:6.3f} s ({c - bare_cpu:.3f} s) "
-            "over the bare interpreter"
-        )
-
+    scenario = str(Path(a.scenario).resolve())
+    before = measure(a.before.resolve(), scenario, a.repeat) if a.before else BEFORE
+    now = measure(ROOT, scenario, a.repeat)
+    print(f"{Path(scenario).name}: wall s (CPU s: user + system, the forked writer's included)")
+    head = f"before ({a.before})" if a.before else "before (recorded)"
+    print(f"{'':36} {head:>17}  {'now':>17}   target")
+    targets = {
+        "drilltwin --help": "≤ 0.3 s",
+        "run (plots): besides the run": "≤ 1 s",
+        "run (no plots): besides the run": "≤ 1 s",
+    }
+    for key, v in now.items():
+        print(f"{key:36} {_cell(before.get(key))}  {_cell(v)}   {targets.get(key, '')}")
     with tempfile.TemporaryDirectory() as tmp:
-        for plots, clock in ((True, "wall"), (True, "cpu"), (False, "wall"), (False, "cpu")):
-            tries = []
-            for k in range(max(1, a.repeat // 2)):
-                out = Path(tmp) / f"stages-{plots}-{clock}-{k}"
-                r = subprocess.run(
-                    [py, "-c", _STAGES, a.scenario, str(out), "1" if plots else "0", clock],
-                    check=True,
-                    capture_output=True,
-                    text=True,
-                    cwd=ROOT,
-                )
-                tries.append(json.loads(r.stdout.strip().splitlines()[-1]))
-            med = {k: statistics.median(t[k] for t in tries) for k in tries[0]}
-            over = med["imports"] + med["build"] + med["write"]
-            print(
-                f"drilltwin run ({'plots' if plots else 'no plots'}, {clock}): "
-                f"imports {med['imports']:.3f} s, "
-                f"scenario + twin {med['build']:.3f} s, run {med['run']:.3f} s, "
-                f"writing {med['write']:.3f} s; overhead besides the run {over:.3f} s "
-                "(target ≤ 1 s)"
-            )
-        whole = []
-        for k in range(max(1, a.repeat // 2)):
-            out = Path(tmp) / f"cli-{k}"
-            t0 = time.perf_counter()
-            subprocess.run(
-                [py, "-m", "server.cli", "run", a.scenario, "--out", str(out), "--quiet"],
-                check=True,
-                capture_output=True,
-                cwd=ROOT,
-            )
-            wall = time.perf_counter() - t0
-            run_s = json.loads((out / "summary.json").read_text())["wall_time_s"]
-            whole.append((wall, wall - run_s))
-        w = statistics.median(x[0] for x in whole)
-        o = statistics.median(x[1] for x in whole)
-        print(
-            f"drilltwin run, whole process   {w:6.3f} s, of which besides Twin.run {o:.3f} s "
-            "(interpreter start included)"
-        )
+        print("the writing piece by piece, now, one after another (CPU s):")
+        for name, c in pieces(ROOT, scenario, Path(tmp)).items():
+            print(f"  {name:44} {c:6.3f}")
 
 
 if __name__ == "__main__":
