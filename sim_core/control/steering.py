@@ -19,7 +19,7 @@ import numpy as np
 from sim_core.config import Scenario
 from sim_core.control.directional_pid import steering_demand
 from sim_core.estimation import Estimate
-from sim_core.frames import unwrap_near
+from sim_core.frames import norm, unwrap_near
 from sim_core.navigation import Fix
 from sim_core.planning import ReferencePath, ReferenceTracker, TrackPoint
 
@@ -53,6 +53,7 @@ class Steering:
     def reset(self) -> None:
         self.tracker.reset()
         self._last: Demand | None = None
+        self._out: Demand | None = None  # the last Demand handed out (phi_ref unwrapped)
         self._due = -math.inf
 
     def demand(self, t_s: float, phase: str, fix: Fix, est: Estimate, next_target: int) -> Demand:
@@ -63,7 +64,7 @@ class Steering:
             aim = track.ref_i
             if self.cfg.target_aim and next_target < len(self.targets_i):
                 tgt = self.targets_i[next_target]
-                if float(np.linalg.norm(tgt - fix.bit_i)) < 2.0 * self.cfg.lookahead_m:
+                if norm(tgt - fix.bit_i) < 2.0 * self.cfg.lookahead_m:
                     aim = tgt
             dls_req, phi_ref = steering_demand(fix.bit_i, fix.tangent_i, aim, est)
             self._last = Demand(track, aim, dls_req, phi_ref)
@@ -71,6 +72,10 @@ class Steering:
         last = self._last
         if last.phi_ref is None:
             return last
-        return Demand(
-            last.track, last.aim_i, last.dls_required_rad_m, unwrap_near(last.phi_ref, est.x[3])
-        )
+        phi_ref = unwrap_near(last.phi_ref, est.x[3])
+        out = self._out
+        if out is None or out.track is not last.track or out.phi_ref != phi_ref:
+            # a new Demand only when the reference or its turn changes (a frozen record: the
+            # same one serves the ticks in between)
+            out = self._out = Demand(last.track, last.aim_i, last.dls_required_rad_m, phi_ref)
+        return out
