@@ -4,8 +4,9 @@ end-of-well report (report.html).
 
 The time series (the largest file: every Frame field, one row a tick) and the rest (plots and
 report) do not depend on each other; `write_outputs(..., concurrent=True)` writes the time series
-in a forked child process while this one draws, where the platform forks and only one thread
-runs (the command line), and one after the other otherwise. The files are the same either way.
+in a forked child process while this one draws, where the platform forks safely (not macOS) and
+only one thread runs (the command line), and one after the other otherwise. The files are the
+same either way.
 """
 
 from __future__ import annotations
@@ -56,8 +57,13 @@ def write_timeseries_csv(rows: list[dict], path: Path) -> None:
 
 
 def _forking() -> bool:
-    """A child can be forked safely here: the platform forks and no other Python thread runs."""
-    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+    """A child can be forked safely here: the platform forks (not macOS, where a forked child
+    of a process that loaded the system's frameworks may crash) and no other Python thread runs."""
+    return (
+        sys.platform != "darwin"
+        and "fork" in multiprocessing.get_all_start_methods()
+        and threading.active_count() == 1
+    )
 
 
 def _child_writes(send, write: Callable[[], None]) -> None:

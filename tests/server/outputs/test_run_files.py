@@ -116,6 +116,11 @@ def test_a_failure_in_the_writing_child_is_raised_here(tmp_path):
     assert (tmp_path / "report.html").exists()  # the rest was written meanwhile
 
 
+def test_no_child_is_forked_on_macos(monkeypatch):
+    monkeypatch.setattr(run_files.sys, "platform", "darwin")
+    assert not run_files._forking()
+
+
 def test_with_another_thread_running_the_time_series_is_written_here(tmp_path, monkeypatch):
     r = surveyed_run()
     stop = threading.Event()
