@@ -3,21 +3,26 @@ p95 ≤ 3 ms a solve at horizon ≥ 10, a full S3 run with NMPC ≥ 1,000× real
 worse).
 
     python benchmarks/bench_mpc_speed.py [--horizons 10 20] [--seed 1] [--frames] [--codegen]
+    python benchmarks/bench_mpc_speed.py --today   # only the "today" setting (see TODAY)
 
-For each setting, one full S3 noisy run (NMPC path, the scenario `s3-noisy-nmpc-nmpc`): per-step
-solve time median and p95 over the run's solves, both wall-clock (what the loop waits) and CPU
-time of the solving thread (what a busy shared machine inflates less), the fallback count, the
+For each setting, one full S3 noisy run (NMPC path, the scenario `s3-noisy-nmpc-nmpc`; a first
+run, not shown, warms numba's and CasADi's first calls up): per-step solve time median and p95
+over the run's solves, both wall-clock (what the loop waits) and CPU time of the solving thread
+(what a busy shared machine inflates less), SQP iterations a solve, the fallback count, the
 run's real-time factor (the whole loop: plant, EKF, supervisor, tracker and controller; headless
 as the planner's sweeps run, `--frames` for a run with every Frame) in wall-clock time and in
-the run's CPU time (simulated seconds per CPU second: what the load of a shared machine
-inflates less) and the score. The NMPC rows
-are "before" (the SQP's condensed QP by daqp, its data from one CasADi Function in the virtual
-machine: the pure path, `mpc.nmpc_kernel: pure`) and "after" (the same SQP with the shooting and
-the condensing compiled by numba: the compiled path, the default when numba is installed)
-measured in the same process, then the options: the sparse QP by qrqp, qpOASES, the real-time
-iteration (1 SQP iteration), ipopt and the linear MPC. `--codegen` also times CasADi's C code
-generation of the pure path's data Function compiled by gcc (-O1). Printed figures, not a test;
-the machine is shared, so compare rows of one run.
+the run's CPU time (simulated seconds per CPU second) and the score. Then where the default
+run's CPU time goes (the solves, the controller's work around them, the rest of the loop, the
+build: the NMPC path's plan and the controller's set-up).
+
+The rows: the default (the real-time iteration, one SQP iteration a solve, warm-started one
+sample time on) on the compiled path (numba) and the pure path (CasADi's virtual machine), then
+the options: 2 and 3 iterations, qpOASES, the sparse QP by qrqp, ipopt and the linear MPC.
+TODAY holds the figures before the real-time iteration became the default (commit 300530a: 3
+iterations, the warm start shifted by index), measured by `--today` on that commit's tree in the
+same sitting as the README's table, printed beside the new ones. `--codegen` also times CasADi's
+C code generation of the pure path's data Function compiled by gcc (-O1). Printed figures, not a
+test; the machine is shared, so compare rows of one run.
 """
 
 from __future__ import annotations
@@ -32,8 +37,12 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-BEFORE = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 3, "nmpc_kernel": "pure"}
-AFTER = {**BEFORE, "nmpc_kernel": "auto"}
+DEFAULT = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 1, "nmpc_kernel": "auto"}
+PURE = {**DEFAULT, "nmpc_kernel": "pure"}
+TODAY_SETTING = {**DEFAULT, "max_iter": 3}  # the default before: compiled, 3 SQP iterations
+# `--today` on 300530a's tree (seed 1, headless): horizon → (median ms, p95 ms, CPU median ms,
+# CPU p95 ms, × real time wall, × real time CPU, score m)
+TODAY: dict[int, tuple[float, ...]] = {}
 
 
 def scenario(kind: str, mpc: dict):
@@ -47,20 +56,35 @@ def scenario(kind: str, mpc: dict):
 def run(kind: str, mpc: dict, seed: int, headless: bool = True) -> dict:
     from sim_core.twin import Twin
 
+    c0 = time.thread_time()
     tw = Twin(scenario(kind, mpc), seed=seed)
+    build_cpu = time.thread_time() - c0
     wall: list[float] = []
     cpu: list[float] = []
+    iters: list[int] = []
     solve = tw.directional._solve
+    step = tw.directional.step
+    ctrl_cpu = [0.0]
 
     def timed_solve(data):  # wall and CPU time of the solve (CPU: what other processes leave)
         t0, c0 = time.perf_counter(), time.thread_time()
         try:
-            return solve(data)
+            res = solve(data)
+            iters.append(res.iterations)
+            return res
         finally:
             cpu.append(time.thread_time() - c0)
             wall.append(time.perf_counter() - t0)
 
+    def timed_step(ctx):  # the controller's whole tick (its solves and the work around them)
+        c0 = time.thread_time()
+        try:
+            return step(ctx)
+        finally:
+            ctrl_cpu[0] += time.thread_time() - c0
+
     tw.directional._solve = timed_solve
+    tw.directional.step = timed_step
     c0 = time.thread_time()
     res = tw.run(headless=headless)
     run_cpu = time.thread_time() - c0
@@ -72,9 +96,18 @@ def run(kind: str, mpc: dict, seed: int, headless: bool = True) -> dict:
         "cpu_median_ms": float(np.median(cms)),
         "cpu_p95_ms": float(np.percentile(cms, 95)),
         "solves": len(ms),
+        "iterations": float(np.mean(iters)) if iters else 0.0,
         "kernel": res.summary["controller_kernel"] or "-",
         "rtf_cpu": res.summary["sim_time_s"] / run_cpu,  # simulated s per CPU s of the run
-        **{k: res.summary[k] for k in ("score_actual", "fallbacks", "realtime_factor")},
+        "run_cpu_s": run_cpu,
+        "solve_cpu_s": float(np.sum(cpu)),
+        "controller_cpu_s": ctrl_cpu[0],
+        "build_cpu_s": build_cpu,
+        "ticks": round(res.summary["sim_time_s"] / tw.sc.dt_s),
+        **{
+            k: res.summary[k]
+            for k in ("score_actual", "fallbacks", "realtime_factor", "sim_time_s")
+        },
     }
 
 
@@ -89,7 +122,7 @@ def codegen(n: int) -> None:
     if cc is None:
         print("codegen: no C compiler")
         return
-    sc = scenario("nmpc", {**BEFORE, "prediction_horizon": n, "control_horizon": min(5, n)})
+    sc = scenario("nmpc", {**PURE, "prediction_horizon": n, "control_horizon": min(5, n)})
     vm = Twin(sc, seed=1).directional.sqp_data
     fn = vm.fn
     with tempfile.TemporaryDirectory() as tmp:
@@ -125,12 +158,47 @@ def codegen(n: int) -> None:
     )
 
 
+def _row(kind: str, n: int, label: str, r: dict) -> str:
+    return (
+        f"{kind:8s} {n:3d} {label:36s} {r['kernel']:6s} {r['median_ms']:9.2f} {r['p95_ms']:7.2f} "
+        f"{r['cpu_median_ms']:7.2f} {r['cpu_p95_ms']:7.2f} {r['iterations']:5.2f} "
+        f"{r['fallbacks']:9d} {r['realtime_factor']:6.0f} {r['rtf_cpu']:7.0f} "
+        f"{r['score_actual']:8.4f}"
+    )
+
+
+def _today_row(n: int) -> str:
+    med, p95, cmed, cp95, rtf, rtf_cpu, score = TODAY[n]
+    return (
+        f"{'nmpc':8s} {n:3d} {'today: compiled, 3 iterations':36s} {'numba':6s} {med:9.2f} "
+        f"{p95:7.2f} {cmed:7.2f} {cp95:7.2f} {3.0:5.2f} {0:9d} {rtf:6.0f} {rtf_cpu:7.0f} "
+        f"{score:8.4f}"
+    )
+
+
+def _split(r: dict) -> str:
+    """Where the run's CPU time goes (one run of the default)."""
+    outside = r["controller_cpu_s"] - r["solve_cpu_s"]
+    rest = r["run_cpu_s"] - r["controller_cpu_s"]
+    ticks = max(r["ticks"], 1)
+    return (
+        f"split of the default run (N={r['n']}, CPU s): {r['solves']} solves "
+        f"({r['iterations']:.2f} SQP iterations each) {r['solve_cpu_s']:.3f} "
+        f"({1e3 * r['solve_cpu_s'] / max(r['solves'], 1):.3f} ms each); the controller around "
+        f"them {outside:.3f}; the rest of the loop {rest:.3f} ({1e6 * rest / ticks:.0f} µs a "
+        f"tick over {ticks} ticks); the run {r['run_cpu_s']:.3f} for {r['sim_time_s']:.0f} s "
+        f"simulated; before it, the build (the NMPC path's plan, the controller) "
+        f"{r['build_cpu_s']:.3f}"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--horizons", type=int, nargs="+", default=[10, 20])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--codegen", action="store_true", help="also time C code generation")
     ap.add_argument("--frames", action="store_true", help="runs with every Frame (not headless)")
+    ap.add_argument("--today", action="store_true", help="only the setting TODAY was taken with")
     a = ap.parse_args()
 
     from sim_core.config import load_scenario
@@ -157,49 +225,55 @@ def main() -> None:
         + ("none (numba missing or DRILLTWIN_JIT=0)" if kern is None else "numba")
         + f", imported in {time.perf_counter() - t0:.1f} s"
     )
+    headless = not a.frames
+    warm = {**DEFAULT, "prediction_horizon": a.horizons[0], "control_horizon": 5}
+    run("nmpc", TODAY_SETTING if a.today else warm, a.seed, headless)  # warm-up, not shown
     settings = []
     for n in a.horizons:
         base = {"prediction_horizon": n, "control_horizon": min(5, n)}
+        if a.today:
+            settings.append(("nmpc", "today: compiled, 3 iterations", {**base, **TODAY_SETTING}))
+            continue
         settings += [
-            ("nmpc", "before: pure path (CasADi VM)", {**base, **BEFORE}),
-            ("nmpc", "after: compiled path (numba)", {**base, **AFTER}),
+            ("nmpc", "default: compiled, real-time iteration", {**base, **DEFAULT}),
+            ("nmpc", "pure path (CasADi VM), real-time it.", {**base, **PURE}),
         ]
         if n == a.horizons[0]:
             settings += [
-                ("nmpc", "sparse QP, qrqp (pure)", {**base, **BEFORE, "nmpc_qp": "sparse"}),
-                ("nmpc", "compiled, qpOASES", {**base, **AFTER, "nmpc_qp_solver": "qpoases"}),
-                ("nmpc", "compiled, real-time iteration", {**base, **AFTER, "max_iter": 1}),
+                ("nmpc", "compiled, 2 iterations", {**base, **DEFAULT, "max_iter": 2}),
+                ("nmpc", "compiled, 3 iterations", {**base, **DEFAULT, "max_iter": 3}),
+                ("nmpc", "compiled, qpOASES", {**base, **DEFAULT, "nmpc_qp_solver": "qpoases"}),
+                ("nmpc", "sparse QP, qrqp (pure)", {**base, **PURE, "nmpc_qp": "sparse"}),
                 ("nmpc", "ipopt", {**base, "nlp_solver": "ipopt"}),
                 ("mpc", "linear MPC, qrqp", {**base, "qp_solver": "qrqp"}),
             ]
-    headless = not a.frames
     print(
         f"S3 noisy + NMPC path, seed {a.seed}, {'headless' if headless else 'every Frame'}\n"
-        f"{'controller':8s} {'N':>3s} {'setting':32s} {'kernel':6s} {'median ms':>9s} "
-        f"{'p95 ms':>7s} {'CPU med':>7s} {'CPU p95':>7s} {'fallbacks':>9s} {'RTF':>6s} "
-        f"{'RTF CPU':>7s} {'score m':>8s}"
+        f"{'controller':8s} {'N':>3s} {'setting':36s} {'kernel':6s} {'median ms':>9s} "
+        f"{'p95 ms':>7s} {'CPU med':>7s} {'CPU p95':>7s} {'iter':>5s} {'fallbacks':>9s} "
+        f"{'RTF':>6s} {'RTF CPU':>7s} {'score m':>8s}"
     )
     results = {}
     for kind, label, mpc in settings:
+        n = mpc["prediction_horizon"]
+        if label.startswith("default") and n in TODAY and not a.today:
+            print(_today_row(n))
         r = run(kind, mpc, a.seed, headless)
-        results[(label, mpc["prediction_horizon"])] = r
-        print(
-            f"{kind:8s} {mpc['prediction_horizon']:3d} {label:32s} {r['kernel']:6s} "
-            f"{r['median_ms']:9.2f} {r['p95_ms']:7.2f} {r['cpu_median_ms']:7.2f} "
-            f"{r['cpu_p95_ms']:7.2f} {r['fallbacks']:9d} {r['realtime_factor']:6.0f} "
-            f"{r['rtf_cpu']:7.0f} {r['score_actual']:8.4f}",
-            flush=True,
-        )
+        results[(label, n)] = {**r, "n": n}
+        print(_row(kind, n, label, r), flush=True)
+    if a.today:
+        return
     for n in a.horizons:
-        b = results[("before: pure path (CasADi VM)", n)]
-        f = results[("after: compiled path (numba)", n)]
-        print(
-            f"N={n}: after/before median solve {f['median_ms'] / b['median_ms']:.2f} "
-            f"(CPU {f['cpu_median_ms'] / b['cpu_median_ms']:.2f}), "
-            f"p95 {f['p95_ms'] / b['p95_ms']:.2f}, real-time factor "
-            f"{f['realtime_factor'] / b['realtime_factor']:.2f}× "
-            f"(CPU {f['rtf_cpu'] / b['rtf_cpu']:.2f}×, same run)"
-        )
+        f = results[("default: compiled, real-time iteration", n)]
+        if n in TODAY:
+            med, _, cmed, cp95, rtf, rtf_cpu, _ = TODAY[n]
+            print(
+                f"N={n}: default against today's: median solve CPU {f['cpu_median_ms']:.2f} / "
+                f"{cmed:.2f} ms, CPU p95 {f['cpu_p95_ms']:.2f} / {cp95:.2f} ms, real-time "
+                f"factor {f['realtime_factor']:.0f} / {rtf:.0f} (CPU {f['rtf_cpu']:.0f} / "
+                f"{rtf_cpu:.0f})"
+            )
+    print(_split(results[("default: compiled, real-time iteration", a.horizons[0])]))
     if a.codegen:
         codegen(a.horizons[0])
 

@@ -299,7 +299,13 @@ class MPCConfig(_Strict):
     nlp_solver: Literal["sqp", "ipopt"] = Field(
         "sqp", description="NMPC: Gauss–Newton SQP with a line search (max_iter) or ipopt"
     )
-    max_iter: int = Field(3, ge=1, le=200, description="NMPC SQP iterations per step (1: RTI)")
+    max_iter: int = Field(
+        2,
+        ge=1,
+        le=200,
+        description="NMPC SQP iterations per step (1: the real-time iteration, warm-started "
+        "from the last solution shifted)",
+    )
     nmpc_qp: Literal["condensed", "sparse"] = Field(
         "condensed",
         description="NMPC SQP: the QP with the state steps eliminated (dense, small) or the "

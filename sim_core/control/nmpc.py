@@ -11,8 +11,10 @@ The objective is `mpc_common.residuals` (the thesis's weights, input-rate penalt
 aim/target terms). The model parameters are an input of every Function (read from the
 ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_solver`):
 - "sqp" (default): Gauss–Newton SQP — the Hessian JᵀJ of the residuals; an Armijo backtracking
-  line search on the ℓ1 merit f + μ·‖violation‖₁; at most `max_iter` iterations per step (3 by
-  default; 1 is the real-time iteration), warm-started from the last solution shifted. Each
+  line search on the ℓ1 merit f + μ·‖violation‖₁; at most `max_iter` iterations per step (2 by
+  default; 1 is the real-time iteration), warm-started from the last solution one
+  sample time on (`_shifted_guess`: the nodes at their times + Ts, the tool face without whole
+  turns in the moves or against the estimate). Each
   iteration's QP (`nmpc_qp`):
   - "condensed" (default): the state steps eliminated through the linearised shooting
     constraints, so the QP is over the moves and slacks only (NU·c + N numbers, the WOB band its
@@ -30,10 +32,15 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
     active set warm-started from the last QP.
   On S3 noisy + NMPC path the SQP (condensed) scored a median of 0.0302 m over seeds 1–10
   (0.0388 m over seeds 1–5; the sparse QP 0.0359 m there, ipopt 0.0307 m at about five times
-  the solve time); the real-time iteration (max_iter 1) steered worse (0.044 m median, seeds
-  1–5), max_iter 2 scored 0.0312 m over seeds 1–10 (measured with an earlier EKF; with
-  today's, both kernel paths score a median of 0.0257 m over seeds 1–10, each seed within
-  1e-4 m of the other path); see benchmarks/bench_mpc_speed.py for the measured times;
+  the solve time), 0.0257 m with today's EKF at 3 iterations. That warm start shifted the
+  nodes by index (the tail's nodes by `tail_step_s`, not Ts) and kept whole turns of the tool
+  face the roll's unwrapping put in, which parked the plan in a local minimum (a move spinning
+  a full turn; the cost twice the converged one's) and made the real-time iteration steer worse
+  (0.0290 m). With the warm start above, seeds 1–10: 1 iteration 0.0260 m (seeds 1–5 0.0266),
+  2 iterations 0.0238 m (the default), 3 iterations 0.0240 m; at horizon 20, 2 iterations
+  0.0117 m while the real-time iteration loses the plan there (0.26 m: its iterates swing the
+  tool-face rate from bound to bound); with the spline path 2 iterations 0.0337 m, 3 iterations
+  0.0335 m. See benchmarks/bench_mpc_speed.py for the measured times;
 - "ipopt": the same NLP with ipopt (exact Hessian, MUMPS, ≤ 30 iterations), warm-started —
   the reference.
 """
@@ -61,6 +68,7 @@ from sim_core.control.mpc_common import (
     step_lengths,
 )
 from sim_core.control.nmpc_kernels import CompiledMerit, CompiledSQPData, jit_kernels
+from sim_core.frames import TWO_PI
 from sim_core.kernels import param_vector, symbolic_params
 from sim_core.model import N_STATES
 from sim_core.units import RPM_TO_RAD_S
@@ -176,6 +184,8 @@ class NMPC(PredictiveController):
             [np.zeros(self.n_dyn), np.full(n, np.inf), np.full(n, cfg.wob_max_n)]
         )
         self.iu = iu
+        self._shift = shift_matrix(step_lengths(cfg), cfg.ts_s)
+        self._move_of_node = np.minimum(np.arange(n), c - 1)
 
     def _build_condensed(self, w, P, th, r, Jr, grad, g, Jg, f) -> None:
         """The QP with the state steps eliminated (condensed). The linearised shooting
@@ -311,15 +321,9 @@ class NMPC(PredictiveController):
         self.w = None
 
     def _initial_guess(self, data: StepData) -> np.ndarray:
-        n, c, nx = self.n, self.c, N_STATES
-        if self.w is not None:  # shift: x_k ← x_{k+1}, u_j ← u_{j+1}
-            w = self.w.copy()
-            X = w[: nx * n].reshape(n, nx)
-            U = w[self.iu : self.iu + NU * c].reshape(c, NU)
-            X = np.vstack([X[1:], X[-1:]])
-            U = np.vstack([U[1:], U[-1:]])
-            S = w[self.iu + NU * c :]
-            return np.concatenate([X.ravel(), U.ravel(), np.concatenate([S[1:], S[-1:]])])
+        n, c = self.n, self.c
+        if self.w is not None:
+            return self._shifted_guess(float(data.x0[3]))
         u = np.clip(data.u_prev, self.lo, self.hi)
         u = np.array([0.0, u[1], u[2]])
         X = []
@@ -328,6 +332,28 @@ class NMPC(PredictiveController):
             x = np.array(rk4_step(x, u, self.params, data.rop, h, self.cfg.substeps), dtype=float)
             X.append(x)
         return np.concatenate([np.ravel(X), np.tile(u, c), np.zeros(n)])
+
+    def _shifted_guess(self, phi0: float) -> np.ndarray:
+        """The last solution one sample time on, for the solve at tool face phi0 (rad): its
+        states and slacks at each node's time + Ts (`shift_matrix`: the tail's nodes are
+        `tail_step_s` apart, so an index shift would move them by that), its moves one on with
+        the last one holding the tool face (as the tail does), no whole turns of the tool face
+        in the moves (a turn costs tool-face error and gains nothing: the bend's direction is
+        periodic) and the tool faces moved by the whole turns between the estimate's roll and
+        the last prediction of it (the roll is unwrapped near the estimate)."""
+        n, c, nx, iu = self.n, self.c, N_STATES, self.iu
+        w_old = self.w
+        X = self._shift @ w_old[: nx * n].reshape(n, nx)
+        S = self._shift @ w_old[iu + NU * c :]
+        U = w_old[iu : iu + NU * c].reshape(c, NU)
+        U = np.vstack([U[1:], U[-1:]])
+        U[-1, 0] = 0.0
+        rad = RPM_TO_RAD_S * self.cfg.ts_s  # tool face turned by one move of 1 RPM
+        turns = np.round(U[:, 0] * (rad / TWO_PI))
+        U[:, 0] -= turns * (TWO_PI / rad)
+        X[:, 3] -= TWO_PI * np.cumsum(turns)[self._move_of_node]
+        X[:, 3] += TWO_PI * round((phi0 - float(w_old[3])) / TWO_PI)
+        return np.concatenate([X.ravel(), U.ravel(), S])
 
     def _sqp(self, w: np.ndarray, p: np.ndarray):
         """Gauss–Newton SQP from w: each QP (sparse or condensed), an Armijo backtracking line
@@ -493,6 +519,25 @@ class NMPC(PredictiveController):
         if not math.isfinite(phi_next):
             phi_next = None
         return SolveResult(True, u0, status, iters, phi_next)
+
+
+def shift_matrix(hs: list[float], ts: float) -> np.ndarray:
+    """(n, n) M: M·X is the node trajectory X (node k at t_k = h_1 + … + h_k, s) at the times
+    t_k + ts, linear between the nodes, continued along the last interval beyond the last node
+    (held when there is one node)."""
+    t = np.cumsum(hs)
+    n = len(t)
+    m = np.zeros((n, n))
+    for k, tq in enumerate(t + ts):
+        if n == 1:
+            m[k, 0] = 1.0
+            continue
+        j = min(int(np.searchsorted(t, tq, side="right")), n - 1)  # t[j-1] <= tq < t[j]
+        j = max(j, 1)
+        a = (tq - t[j - 1]) / (t[j] - t[j - 1])
+        m[k, j - 1] = 1.0 - a
+        m[k, j] = a
+    return m
 
 
 def _dense_qp_opts(solver: str) -> dict:

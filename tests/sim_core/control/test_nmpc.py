@@ -19,7 +19,8 @@ def test_nmpc_s1_noise_free():
     s = res.summary
     assert s["finished"]
     assert s["score_actual"] <= 0.01
-    solved = [r for r in res.rows if r["ctrl_status"] == "solved"]
+    # a solve's tick: converged, or its iterations done (the real-time iteration takes one)
+    solved = [r for r in res.rows if r["ctrl_status"] in ("solved", "max_iter")]
     assert solved and all(r["solve_time_s"] > 0 for r in solved)
 
 
@@ -130,3 +131,47 @@ def test_bent_angle_change_reaches_the_nmpc_without_a_rebuild():
     fresh, _ = _first_step(_nmpc(_params(2.5)), data)  # built for 2.5° from the start
     np.testing.assert_allclose(after, fresh, rtol=0, atol=1e-12)
     assert np.max(np.abs(after - before)) > 1e-6
+
+
+def test_shift_matrix_moves_each_node_one_sample_time_on():
+    import numpy as np
+
+    from sim_core.control.nmpc import shift_matrix
+
+    hs = [1.0, 1.0, 1.0, 15.0, 15.0]
+    t = np.cumsum(hs)
+    m = shift_matrix(hs, 1.0)
+    # a trajectory linear in time comes back at t + Ts exactly, beyond the last node too
+    np.testing.assert_allclose(m @ (3.0 + 2.0 * t), 3.0 + 2.0 * (t + 1.0), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(m.sum(axis=1), 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(m[:2], np.eye(5)[1:3])  # on the Ts grid: the next node
+    assert shift_matrix([1.0], 1.0).tolist() == [[1.0]]
+
+
+def test_shifted_guess_drops_whole_turns_of_the_tool_face():
+    import math
+
+    import numpy as np
+
+    from sim_core.control.mpc_common import NU
+    from sim_core.model import N_STATES
+    from sim_core.units import RPM_TO_RAD_S
+
+    c = _nmpc(_params())
+    n, nc, iu = c.n, c.c, c.iu
+    w = np.zeros(c.nw)
+    X = w[: N_STATES * n].reshape(n, N_STATES)
+    U = w[iu : iu + NU * nc].reshape(nc, NU)
+    U[:, 0] = [2.0, -57.0, 1.0, 3.0, 4.0][:nc]  # the second move turns −0.95 of a turn
+    X[:, 3] = 0.4 + np.cumsum(U[:, 0] * RPM_TO_RAD_S * c.cfg.ts_s)[c._move_of_node]
+    c.w = w
+    two_pi = 2.0 * math.pi
+    g = c._shifted_guess(0.4 + 2.0 * RPM_TO_RAD_S + 3 * two_pi)  # the estimate three turns on
+    gu = g[iu : iu + NU * nc].reshape(nc, NU)
+    gx = g[: N_STATES * n].reshape(n, N_STATES)
+    np.testing.assert_allclose(gu[:, 0], [-57.0 + 60.0, 1.0, 3.0, 4.0, 0.0][:nc], atol=1e-12)
+    # each node's tool face is the estimate's plus the moves up to it (the last holds it)
+    phi = 0.4 + 2.0 * RPM_TO_RAD_S + 3 * two_pi
+    want = phi + np.cumsum(gu[:, 0] * RPM_TO_RAD_S * c.cfg.ts_s)[c._move_of_node]
+    np.testing.assert_allclose(gx[:nc, 3], want[:nc], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(gx[nc:, 3], want[nc - 1], rtol=0, atol=1e-12)
