@@ -125,6 +125,8 @@ def stage_table(sc, fast: bool, headless: bool) -> tuple[dict[str, float], float
     tw.rig_floor.update = timed(store, "rig-floor guidance", tw.rig_floor.update)
     tw.rig_floor.passed = timed(store, "targets passed", tw.rig_floor.passed)
     tw._frame = timed(store, "frame assembly", tw._frame)
+    if getattr(tw, "shadow", None) is not None:
+        tw.shadow.step = timed(store, "shadow model", tw.shadow.step)
     record = RunRecorder(tw.info)
     n = 0
     t0 = clock_ns()
