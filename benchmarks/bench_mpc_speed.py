@@ -28,6 +28,7 @@ test; the machine is shared, so compare rows of one run.
 from __future__ import annotations
 
 import argparse
+import importlib
 import shutil
 import subprocess
 import tempfile
@@ -187,8 +188,8 @@ def _split(r: dict) -> str:
         f"({1e3 * r['solve_cpu_s'] / max(r['solves'], 1):.3f} ms each); the controller around "
         f"them {outside:.3f}; the rest of the loop {rest:.3f} ({1e6 * rest / ticks:.0f} µs a "
         f"tick over {ticks} ticks); the run {r['run_cpu_s']:.3f} for {r['sim_time_s']:.0f} s "
-        f"simulated; before it, the build (the NMPC path's plan, the controller) "
-        f"{r['build_cpu_s']:.3f}"
+        f"simulated; before it, the build (the controller, the NMPC path's plan as planned "
+        f"before) {r['build_cpu_s']:.3f}"
     )
 
 
@@ -203,18 +204,24 @@ def main() -> None:
 
     from sim_core.config import load_scenario
     from sim_core.model import ModelParams
-    from sim_core.planning.nmpc_path import plan
 
+    nmpc_path = importlib.import_module("sim_core.planning.nmpc_path")  # (the module)
     sc = load_scenario(ROOT / "scenarios" / "s3-noisy-nmpc-nmpc.yaml")
     kick = np.array([0.0, 0.0, sc.operation.pilot_depth_m])
-    times = []
+    args = (kick, np.asarray(sc.targets), ModelParams.from_scenario(sc), 0.85, 0.02, 501)
+    solve_plan = getattr(nmpc_path, "_solve_plan", nmpc_path.plan)  # (no cache before)
+    times, cached = [], []
     for _ in range(3):
         t0 = time.perf_counter()
-        r = plan(kick, np.asarray(sc.targets), ModelParams.from_scenario(sc), 0.85, 0.02)
+        r = solve_plan(*args)
         times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        nmpc_path.plan(*args)
+        cached.append(time.perf_counter() - t0)
     print(
         f"NMPC path plan S3 (5.1°, slide ≤ 0.85): {np.median(times):.2f} s median of 3 "
-        f"({r.guesses} initial guesses), cost {r.cost_m:.4f} m"
+        f"({r.guesses} initial guesses), cost {r.cost_m:.4f} m; a configuration planned "
+        f"before (a run's build from the second on): {1e3 * np.median(cached):.1f} ms"
     )
     t0 = time.perf_counter()
     from sim_core.control.nmpc_kernels import jit_kernels

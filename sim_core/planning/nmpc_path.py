@@ -25,6 +25,8 @@ each target, a few slide shares) and the best is kept.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -94,6 +96,9 @@ def _rk4(f, s, u, xc, h, m):
     return s
 
 
+_CACHE_SIZE = 32  # plans kept (a sweep's configurations: bent angles × slide shares)
+
+
 def plan(
     kickoff_i: np.ndarray,
     targets_i: np.ndarray,
@@ -102,7 +107,30 @@ def plan(
     step_m: float = 0.02,
     samples: int = 501,
 ) -> NMPCPlan:
-    """Solve the planning problem (see the module docstring) from a vertical kick-off."""
+    """Solve the planning problem (see the module docstring) from a vertical kick-off.
+
+    The plan depends on its arguments alone, so it is solved once per configuration in a
+    process and a copy handed out after that (the runs of a sweep over seeds share it); its
+    `solve_time_s` is the solve's."""
+    kick = tuple(float(v) for v in np.asarray(kickoff_i, dtype=float).ravel())
+    tg = tuple(float(v) for v in np.asarray(targets_i, dtype=float).ravel())
+    key = (kick, tg, params, float(slide_max), float(step_m), int(samples))
+    return copy.deepcopy(_cached_plan(*key))
+
+
+@functools.lru_cache(maxsize=_CACHE_SIZE)
+def _cached_plan(kick, tg, params, slide_max, step_m, samples) -> NMPCPlan:
+    return _solve_plan(np.array(kick), np.array(tg), params, slide_max, step_m, samples)
+
+
+def _solve_plan(
+    kickoff_i: np.ndarray,
+    targets_i: np.ndarray,
+    params: ModelParams,
+    slide_max: float,
+    step_m: float,
+    samples: int,
+) -> NMPCPlan:
     t0 = time.perf_counter()
     kick = np.asarray(kickoff_i, dtype=float)
     tg = np.asarray(targets_i, dtype=float).reshape(-1, 3)

@@ -41,3 +41,25 @@ def test_cost_ranks_bent_angles():
         assert abs(r.cost_m - sum(r.misses_m)) < 1e-12
         assert np.all(r.slide_fraction <= 0.85 + 1e-6)
     assert costs[3.0] > costs[5.1] >= costs[8.0] - 1e-4
+
+
+def test_a_configuration_is_planned_once_and_each_caller_gets_its_own_copy():
+    import importlib
+
+    nmpc_path = importlib.import_module("sim_core.planning.nmpc_path")  # (the module)
+    sc = scenario_from_dict({"targets": S3})
+    p = ModelParams.from_scenario(sc, 4.0)
+    before = nmpc_path._cached_plan.cache_info()
+    a = plan(KICK, np.array(S3), p, slide_max=0.8)
+    b = plan(KICK.copy(), np.array(S3), p, slide_max=0.8)
+    info = nmpc_path._cached_plan.cache_info()
+    assert info.misses == before.misses + 1 and info.hits == before.hits + 1
+    assert a.cost_m == b.cost_m and a.path is not b.path
+    np.testing.assert_array_equal(a.path.points_i, b.path.points_i)
+    a.tool_face_rad[:] = 0.0  # a caller's change does not reach the next caller
+    c = plan(KICK, np.array(S3), p, slide_max=0.8)
+    np.testing.assert_array_equal(c.tool_face_rad, b.tool_face_rad)
+    # another bent angle is another configuration: solved, not the cached plan
+    d = plan(KICK, np.array(S3), ModelParams.from_scenario(sc, 6.0), slide_max=0.8)
+    assert nmpc_path._cached_plan.cache_info().misses == info.misses + 1
+    assert d.cost_m != a.cost_m
