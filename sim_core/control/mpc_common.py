@@ -42,7 +42,6 @@ that Ts to the directional PID with its own references; each such step counts on
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from dataclasses import dataclass
@@ -300,6 +299,8 @@ class PredictiveController:
         self.lo, self.hi = input_bounds(self.cfg, sc)
         self.c = min(self.cfg.control_horizon, self.cfg.prediction_horizon)
         self.n = self.cfg.prediction_horizon
+        self._t_nodes = np.cumsum(step_lengths(self.cfg))  # node times of the prediction, s
+        self._i2c = inertial_to_control(np.eye(3))  # p_i @ this = p_c for rows p_i
         self._build()
         self.fail_pending_s: float | None = None
         self.reset()
@@ -350,7 +351,8 @@ class PredictiveController:
         assert plan is not None
         phi = float(ctx.est.x[3])
         phi_cmd = unwrap_near(self.phi_cmd, phi)
-        ctx2 = copy.copy(ctx)  # (as dataclasses.replace, without re-running __init__ a tick)
+        ctx2 = object.__new__(ControlContext)  # a shallow copy (copy.copy, at a third the cost)
+        ctx2.__dict__.update(ctx.__dict__)
         ctx2.entered = False
         ctx2.phi_ref = phi_cmd
         ctx2.dls_required_rad_m = float(plan.u0[2]) * self.params.dls_rad_m
@@ -410,16 +412,17 @@ class PredictiveController:
         rop = self.params.rop_m_s
         if est.rop_m_s > 0.3 * rop:
             rop = min(est.rop_m_s, 2.0 * rop)
-        hs = step_lengths(self.cfg)
-        dist = np.cumsum(hs) * rop
+        dist = self._t_nodes * rop
         if ctx.track is not None and ctx.path is not None:
             tr = ctx.track
             t_ref = inertial_to_control(tr.tangent_i)
-            refs = inertial_to_control(ctx.path.points_at(tr.s_closest + dist))
+            s_nodes = tr.s_closest + dist
+            refs = ctx.path.points_at(s_nodes) @ self._i2c  # (k, 3) {I} → {Ic}
             # beyond the end the path continues along its last tangent
-            over = tr.s_closest + dist - ctx.path.length_m
-            end_t = inertial_to_control(ctx.path.tangent_at(ctx.path.length_m))
-            refs += np.maximum(over, 0.0)[:, None] * end_t[None, :]
+            over = s_nodes - ctx.path.length_m
+            if over[-1] > 0.0:
+                end_t = inertial_to_control(ctx.path.tangent_at(ctx.path.length_m))
+                refs += np.maximum(over, 0.0)[:, None] * end_t[None, :]
             aim_i = ctx.aim_i if ctx.aim_i is not None else tr.ref_i
         else:
             t_ref = inertial_to_control(ctx.tangent_i)
