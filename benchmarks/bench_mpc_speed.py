@@ -15,11 +15,11 @@ the run's CPU time (simulated seconds per CPU second) and the score. Then where 
 run's CPU time goes (the solves, the controller's work around them, the rest of the loop, the
 build: the NMPC path's plan and the controller's set-up).
 
-The rows: the default (the real-time iteration, one SQP iteration a solve, warm-started one
-sample time on) on the compiled path (numba) and the pure path (CasADi's virtual machine), then
-the options: 2 and 3 iterations, qpOASES, the sparse QP by qrqp, ipopt and the linear MPC.
-TODAY holds the figures before the real-time iteration became the default (commit 300530a: 3
-iterations, the warm start shifted by index), measured by `--today` on that commit's tree in the
+The rows: the default (2 SQP iterations a solve, warm-started one sample time on) on the
+compiled path (numba) and the pure path (CasADi's virtual machine), then the options: the
+real-time iteration (1 iteration), 3 iterations, qpOASES, the sparse QP by qrqp, ipopt and the
+linear MPC. TODAY holds the figures before the new warm start and 2 iterations became the
+default (commit 300530a: 3 iterations, the warm start shifted by index), measured by `--today` on that commit's tree in the
 same sitting as the README's table, printed beside the new ones. `--codegen` also times CasADi's
 C code generation of the pure path's data Function compiled by gcc (-O1). Printed figures, not a
 test; the machine is shared, so compare rows of one run.
@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 1, "nmpc_kernel": "auto"}
+DEFAULT = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 2, "nmpc_kernel": "auto"}
 PURE = {**DEFAULT, "nmpc_kernel": "pure"}
 TODAY_SETTING = {**DEFAULT, "max_iter": 3}  # the default before: compiled, 3 SQP iterations
 # `--today` on 300530a's tree (seed 1, headless): horizon → (median ms, p95 ms, CPU median ms,
@@ -242,12 +242,12 @@ def main() -> None:
             settings.append(("nmpc", "today: compiled, 3 iterations", {**base, **TODAY_SETTING}))
             continue
         settings += [
-            ("nmpc", "default: compiled, real-time iteration", {**base, **DEFAULT}),
-            ("nmpc", "pure path (CasADi VM), real-time it.", {**base, **PURE}),
+            ("nmpc", "default: compiled, 2 iterations", {**base, **DEFAULT}),
+            ("nmpc", "pure path (CasADi VM), 2 iterations", {**base, **PURE}),
         ]
         if n == a.horizons[0]:
             settings += [
-                ("nmpc", "compiled, 2 iterations", {**base, **DEFAULT, "max_iter": 2}),
+                ("nmpc", "compiled, real-time iteration", {**base, **DEFAULT, "max_iter": 1}),
                 ("nmpc", "compiled, 3 iterations", {**base, **DEFAULT, "max_iter": 3}),
                 ("nmpc", "compiled, qpOASES", {**base, **DEFAULT, "nmpc_qp_solver": "qpoases"}),
                 ("nmpc", "sparse QP, qrqp (pure)", {**base, **PURE, "nmpc_qp": "sparse"}),
@@ -271,7 +271,7 @@ def main() -> None:
     if a.today:
         return
     for n in a.horizons:
-        f = results[("default: compiled, real-time iteration", n)]
+        f = results[("default: compiled, 2 iterations", n)]
         if n in TODAY:
             med, _, cmed, cp95, rtf, rtf_cpu, _ = TODAY[n]
             print(
@@ -280,7 +280,7 @@ def main() -> None:
                 f"factor {f['realtime_factor']:.0f} / {rtf:.0f} (CPU {f['rtf_cpu']:.0f} / "
                 f"{rtf_cpu:.0f})"
             )
-    print(_split(results[("default: compiled, real-time iteration", a.horizons[0])]))
+    print(_split(results[("default: compiled, 2 iterations", a.horizons[0])]))
     if a.codegen:
         codegen(a.horizons[0])
 
