@@ -43,7 +43,10 @@ PURE = {**DEFAULT, "nmpc_kernel": "pure"}
 TODAY_SETTING = {**DEFAULT, "max_iter": 3}  # the default before: compiled, 3 SQP iterations
 # `--today` on 300530a's tree (seed 1, headless): horizon → (median ms, p95 ms, CPU median ms,
 # CPU p95 ms, × real time wall, × real time CPU, score m)
-TODAY: dict[int, tuple[float, ...]] = {}
+TODAY: dict[int, tuple[float, ...]] = {
+    10: (0.41, 3.62, 0.41, 0.55, 406, 667, 0.0263),
+    20: (0.77, 4.90, 0.76, 0.94, 347, 531, 0.0212),
+}
 
 
 def scenario(kind: str, mpc: dict):
