@@ -19,8 +19,9 @@ The rows: the default (2 SQP iterations a solve, warm-started one sample time on
 compiled path (numba) and the pure path (CasADi's virtual machine), then the options: the
 real-time iteration (1 iteration), 3 iterations, qpOASES, the sparse QP by qrqp, ipopt and the
 linear MPC. TODAY holds the figures before the new warm start and 2 iterations became the
-default (commit 300530a: 3 iterations, the warm start shifted by index), measured by `--today` on that commit's tree in the
-same sitting as the README's table, printed beside the new ones. `--codegen` also times CasADi's
+default (3 iterations, the warm start shifted by index: the NMPC's files of commit 300530a on
+this tree, so the rest of the loop is the same), measured by `--today` in the same sitting as
+the README's table, printed beside the new ones. `--codegen` also times CasADi's
 C code generation of the pure path's data Function compiled by gcc (-O1). Printed figures, not a
 test; the machine is shared, so compare rows of one run.
 """
@@ -41,11 +42,13 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 2, "nmpc_kernel": "auto"}
 PURE = {**DEFAULT, "nmpc_kernel": "pure"}
 TODAY_SETTING = {**DEFAULT, "max_iter": 3}  # the default before: compiled, 3 SQP iterations
-# `--today` on 300530a's tree (seed 1, headless): horizon → (median ms, p95 ms, CPU median ms,
-# CPU p95 ms, × real time wall, × real time CPU, score m)
+# `--today` on this tree with the NMPC's files of 300530a (sim_core/control/nmpc.py,
+# mpc_common.py, sim_core/planning/nmpc_path.py, sim_core/config.py: today's controller on
+# today's loop), seed 1, headless, load average ~3.7 on the two shared cores: horizon →
+# (median ms, p95 ms, CPU median ms, CPU p95 ms, × real time wall, × real time CPU, score m)
 TODAY: dict[int, tuple[float, ...]] = {
-    10: (0.41, 3.62, 0.41, 0.55, 406, 667, 0.0263),
-    20: (0.77, 4.90, 0.76, 0.94, 347, 531, 0.0212),
+    10: (0.43, 0.57, 0.42, 0.56, 730, 731, 0.0263),
+    20: (0.79, 0.95, 0.79, 0.94, 548, 593, 0.0212),
 }
 
 
