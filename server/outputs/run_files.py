@@ -4,9 +4,9 @@ end-of-well report (report.html).
 
 The time series (the largest file: every Frame field, one row a tick) and the rest (plots and
 report) do not depend on each other; `write_outputs(..., concurrent=True)` writes the time series
-in a forked child process while this one draws, where the platform forks safely (not macOS) and
-only one thread runs (the command line), and one after the other otherwise. The files are the
-same either way.
+in a forked child process while this one draws, where a second CPU is there, the platform forks
+safely (not macOS) and only one thread runs (the command line), and one after the other
+otherwise. The files are the same either way.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import contextlib
 import csv
 import json
 import multiprocessing
+import os
 import sys
 import threading
 from collections.abc import Callable
@@ -56,11 +57,20 @@ def write_timeseries_csv(rows: list[dict], path: Path) -> None:
         w.writerows([r.get(k, "") for k in fields] for r in rows)
 
 
+def usable_cpus() -> int:
+    """CPUs this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def _forking() -> bool:
-    """A child can be forked safely here: the platform forks (not macOS, where a forked child
-    of a process that loaded the system's frameworks may crash) and no other Python thread runs."""
+    """A child is worth forking and safe here: a second CPU to run it on, a platform that forks
+    (not macOS, where a forked child of a process that loaded the system's frameworks may
+    crash) and no other Python thread running."""
     return (
-        sys.platform != "darwin"
+        usable_cpus() > 1
+        and sys.platform != "darwin"
         and "fork" in multiprocessing.get_all_start_methods()
         and threading.active_count() == 1
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import multiprocessing
 import os
 import threading
 
@@ -116,8 +117,14 @@ def test_a_failure_in_the_writing_child_is_raised_here(tmp_path):
     assert (tmp_path / "report.html").exists()  # the rest was written meanwhile
 
 
-def test_no_child_is_forked_on_macos(monkeypatch):
-    monkeypatch.setattr(run_files.sys, "platform", "darwin")
+def test_no_child_is_forked_on_macos_or_on_one_cpu(monkeypatch):
+    forks = "fork" in multiprocessing.get_all_start_methods() and run_files.sys.platform != "darwin"
+    if forks and run_files.usable_cpus() > 1 and threading.active_count() == 1:
+        assert run_files._forking()
+    with monkeypatch.context() as m:
+        m.setattr(run_files.sys, "platform", "darwin")
+        assert not run_files._forking()
+    monkeypatch.setattr(run_files, "usable_cpus", lambda: 1)
     assert not run_files._forking()
 
 
