@@ -290,8 +290,9 @@ class Session:
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
         path = self.record_dir / f"{info.name}-{stamp}-run{self.run_id}.sqlite"
         self.recorder = Recorder(path, {"run_id": self.run_id, "source": info.source}, info=info)
-        if self.link is not None:
-            self.link.listeners.append(self.recorder.sample)
+        if self.link is not None:  # from the first sample this run heard on
+            backlog = getattr(self.twin.source, "backlog", None)
+            self.link.add_listener(self.recorder.sample, first=backlog)
 
     def attach_scene(self, scene) -> None:
         """A 3-D scene with `new_run(info)`, `update(frames, record, status)` and

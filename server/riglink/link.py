@@ -82,6 +82,7 @@ class RigLink:
         self.last_error: str | None = None
         self.mapped: dict[str, str] = {}
         self.listeners: list[Callable[[Measurement], None]] = []  # called on the I/O thread
+        self._llock = threading.Lock()  # a listener added never misses a sample nor hears one twice
 
     def _make_gate(self) -> SampleGate:
         m = self.map
@@ -197,18 +198,32 @@ class RigLink:
         if self.gate.check(t_rig, values) is not None:
             return None
         m = self._convert(t_rig, values)
-        with self._qlock:
-            if len(self._queue) == self._queue.maxlen:
-                self.gate.note("overflow")
-            self._queue.append(m)
-            self._latest = m
-        self._first.set()
-        for fn in self.listeners:
-            try:
-                fn(m)
-            except Exception:  # a listener must not kill the link
-                log.exception("rig link listener failed")
+        with self._llock:  # the newest sample and its delivery change together (add_listener)
+            with self._qlock:
+                if len(self._queue) == self._queue.maxlen:
+                    self.gate.note("overflow")
+                self._queue.append(m)
+                self._latest = m
+            self._first.set()
+            for fn in self.listeners:
+                try:
+                    fn(m)
+                except Exception:  # a listener must not kill the link
+                    log.exception("rig link listener failed")
         return m
+
+    def add_listener(
+        self,
+        fn: Callable[[Measurement], None],
+        first: Callable[[], list[Measurement]] | None = None,
+    ) -> None:
+        """Call `fn` with every sample accepted from now on; `first()` (if given) lists the
+        samples `fn` gets before them — taken while no sample is delivered, so a sample is in
+        that list or heard afterwards, never both and never neither."""
+        with self._llock:
+            for m in first() if first is not None else ():
+                fn(m)
+            self.listeners.append(fn)
 
     def _convert(self, t_rig: float, values: dict[str, float]) -> Measurement:
         return self.converter.to_measurement(t_rig, values)

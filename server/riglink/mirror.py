@@ -22,6 +22,8 @@ from server.riglink.link import LinkError, RigLink
 from sim_core.plant import Command
 from sim_core.sensors import Measurement
 
+MAX_BACKLOG = 100_000  # samples kept for a recording that may still begin (~1 h at 30 Hz)
+
 
 class MirrorSource:
     """A Source for Twin(…, source=MirrorSource(link, dt)); see the module docstring."""
@@ -37,16 +39,19 @@ class MirrorSource:
         self.held: Measurement | None = None
         self.tick_t = 0.0  # time of the tick the twin takes next
         self.samples_used = 0
+        # the samples taken for ticks, kept until a recording asks for them (`backlog`): the
+        # run's recording begins only once the run is built, on samples heard before
+        self._taken: list[Measurement] | None = []
         self.name = f"rig {link.url}"  # the run's source (RunInfo.source)
         # each MirrorSource hears every sample itself (a new run's twin may be built while the
         # current one still runs); the newest sample so far starts it
-        latest = link.latest()
-        if latest is not None:
-            self.pending.append(latest)
         self._first = threading.Event()
-        if latest is not None:
-            self._first.set()
-        link.listeners.append(self._hear)
+
+        def newest() -> list[Measurement]:
+            m = link.latest()
+            return [] if m is None else [m]
+
+        link.add_listener(self._hear, first=newest)
 
     @property
     def follows_commands(self) -> bool:
@@ -56,6 +61,12 @@ class MirrorSource:
     def _hear(self, m: Measurement) -> None:  # on the link's I/O thread
         self.pending.append(m)
         self._first.set()
+
+    def backlog(self) -> list[Measurement]:
+        """The samples this run has heard so far, oldest first: those taken for its ticks and
+        those not yet taken (for `RigLink.add_listener(first=…)`). Kept for one call only."""
+        taken, self._taken = self._taken or [], None
+        return taken + list(self.pending)
 
     def close(self) -> None:
         """Stop hearing the link (the run is over)."""
@@ -83,6 +94,10 @@ class MirrorSource:
         while self.pending and self.pending[0].t_s <= t + self.tol:
             self.held = self.pending.popleft()
             self.samples_used += 1
+            if self._taken is not None:
+                self._taken.append(self.held)
+                if len(self._taken) > MAX_BACKLOG:
+                    self._taken = None  # nobody asked: stop keeping them
         if self.held is None:
             raise LinkError(f"{self.link.url}: no sample from the rig yet")
         return dataclasses.replace(self.held, t_s=t)

@@ -58,6 +58,10 @@ def test_an_unreachable_cluster_is_a_usage_error(capsys, tmp_path):
 
 
 @pytest.mark.slow
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_leaves_a_valid_partial_plan(tmp_path):
     out = tmp_path / "plan"
     cmd = [sys.executable, "-m", "server.cli", "plan", "--scenario",
@@ -65,7 +69,10 @@ def test_ctrl_c_leaves_a_valid_partial_plan(tmp_path):
            "--paths", "spline", "--controllers", "pid", "--seeds", "6", "--screen-seeds", "3",
            "--workers", "1", "--quiet", "--out", str(out)]  # fmt: skip
     env = os.environ | {"PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, text=True)
+    # a process started in the background by a shell inherits SIGINT ignored, and Python then
+    # never turns it into KeyboardInterrupt: the planner gets the disposition Ctrl-C has
+    proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_sigint_default)  # fmt: skip
     try:
         t0 = time.monotonic()
         # wait until a closed-loop run has finished (the cache holds the floors and the runs)

@@ -27,6 +27,11 @@ class FakeLink:
     def latest(self):
         return self.last
 
+    def add_listener(self, fn, first=None):
+        for m in first() if first is not None else ():
+            fn(m)
+        self.listeners.append(fn)
+
     def wait_first_sample(self, wait_s):
         raise AssertionError("not reached when a sample came")
 
@@ -74,3 +79,16 @@ def test_a_new_run_starts_from_the_newest_sample_and_the_old_one_stops_hearing()
     a.close()
     link.send(0.2, wob=3.0)
     assert len(link.listeners) == 1 and b.ticks_due() == 1
+
+
+def test_the_backlog_holds_every_sample_the_run_heard_once():
+    link = FakeLink()
+    link.send(0.0, 1.0)  # heard before the source existed: the run starts on it
+    src = MirrorSource(link, dt_s=0.1)
+    src.reset()
+    for k in range(1, 6):
+        link.send(0.05 * k, 1.0 + k)
+    src.step(None)  # takes the samples up to t = 0.1
+    backlog = src.backlog()
+    assert [m.wob_n for m in backlog] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    assert src.backlog() == list(src.pending)  # kept for one call only: then only the untaken

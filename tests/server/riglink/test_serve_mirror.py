@@ -181,15 +181,12 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
         last = rec.con.execute("SELECT max(wall_utc_s) FROM frames").fetchone()[0]
         assert t_kill - last <= 1.0, t_kill - last
         mirrored = list(rec.frames())
-        # every sample a tick used is in the recording (a sample is queued before its tick's
-        # Frame), from the first one recorded on (the run starts on samples heard before)
+        # every sample a tick used is in the recording, from the run's first tick on (the
+        # samples heard while the run was being built included)
         recorded = {(round(m.wob_n, 6), round(m.hm_pos_m, 6)) for _, m in rec.samples()}
         used = [(round(f.wob_n, 6), round(f.hm_pos_m, 6)) for f in mirrored]
-        start = next(k for k, u in enumerate(used) if u in recorded)
-        assert start < 50 and len(set(used[start:])) > 100
-        missing = [
-            f.t_s for f, u in zip(mirrored[start:], used[start:], strict=True) if u not in recorded
-        ]
+        assert len(set(used)) > 100
+        missing = [f.t_s for f, u in zip(mirrored, used, strict=True) if u not in recorded]
         assert not missing, f"{len(missing)} ticks' samples are not in the recording"
         # the same samples through a twin give the same guidance, tick for tick
         twin = Twin(mirror_scenario(rec.info.scenario), source=ReplaySource(rec, use="frames"))
