@@ -15,12 +15,13 @@ the run's CPU time (simulated seconds per CPU second) and the score. Then where 
 run's CPU time goes (the solves, the controller's work around them, the rest of the loop, the
 build: the NMPC path's plan and the controller's set-up).
 
-The rows: the default (the real-time iteration, one SQP iteration a solve, warm-started one
-sample time on) on the compiled path (numba) and the pure path (CasADi's virtual machine), then
-the options: 2 and 3 iterations, qpOASES, the sparse QP by qrqp, ipopt and the linear MPC.
-TODAY holds the figures before the real-time iteration became the default (commit 300530a: 3
-iterations, the warm start shifted by index), measured by `--today` on that commit's tree in the
-same sitting as the README's table, printed beside the new ones. `--codegen` also times CasADi's
+The rows: the default (2 SQP iterations a solve, warm-started one sample time on) on the
+compiled path (numba) and the pure path (CasADi's virtual machine), then the options: the
+real-time iteration (1 iteration), 3 iterations, qpOASES, the sparse QP by qrqp, ipopt and the
+linear MPC. TODAY holds the figures before the new warm start and 2 iterations became the
+default (3 iterations, the warm start shifted by index: the NMPC's files of commit 300530a on
+this tree, so the rest of the loop is the same), measured by `--today` in the same sitting as
+the README's table, printed beside the new ones. `--codegen` also times CasADi's
 C code generation of the pure path's data Function compiled by gcc (-O1). Printed figures, not a
 test; the machine is shared, so compare rows of one run.
 """
@@ -28,6 +29,7 @@ test; the machine is shared, so compare rows of one run.
 from __future__ import annotations
 
 import argparse
+import importlib
 import shutil
 import subprocess
 import tempfile
@@ -37,12 +39,17 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-DEFAULT = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 1, "nmpc_kernel": "auto"}
+DEFAULT = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 2, "nmpc_kernel": "auto"}
 PURE = {**DEFAULT, "nmpc_kernel": "pure"}
 TODAY_SETTING = {**DEFAULT, "max_iter": 3}  # the default before: compiled, 3 SQP iterations
-# `--today` on 300530a's tree (seed 1, headless): horizon → (median ms, p95 ms, CPU median ms,
-# CPU p95 ms, × real time wall, × real time CPU, score m)
-TODAY: dict[int, tuple[float, ...]] = {}
+# `--today` on this tree with the NMPC's files of 300530a (sim_core/control/nmpc.py,
+# mpc_common.py, sim_core/planning/nmpc_path.py, sim_core/config.py: today's controller on
+# today's loop), seed 1, headless, load average ~3.7 on the two shared cores: horizon →
+# (median ms, p95 ms, CPU median ms, CPU p95 ms, × real time wall, × real time CPU, score m)
+TODAY: dict[int, tuple[float, ...]] = {
+    10: (0.43, 0.57, 0.42, 0.56, 730, 731, 0.0263),
+    20: (0.79, 0.95, 0.79, 0.94, 548, 593, 0.0212),
+}
 
 
 def scenario(kind: str, mpc: dict):
@@ -187,8 +194,8 @@ def _split(r: dict) -> str:
         f"({1e3 * r['solve_cpu_s'] / max(r['solves'], 1):.3f} ms each); the controller around "
         f"them {outside:.3f}; the rest of the loop {rest:.3f} ({1e6 * rest / ticks:.0f} µs a "
         f"tick over {ticks} ticks); the run {r['run_cpu_s']:.3f} for {r['sim_time_s']:.0f} s "
-        f"simulated; before it, the build (the NMPC path's plan, the controller) "
-        f"{r['build_cpu_s']:.3f}"
+        f"simulated; before it, the build (the controller, the NMPC path's plan as planned "
+        f"before) {r['build_cpu_s']:.3f}"
     )
 
 
@@ -203,18 +210,24 @@ def main() -> None:
 
     from sim_core.config import load_scenario
     from sim_core.model import ModelParams
-    from sim_core.planning.nmpc_path import plan
 
+    nmpc_path = importlib.import_module("sim_core.planning.nmpc_path")  # (the module)
     sc = load_scenario(ROOT / "scenarios" / "s3-noisy-nmpc-nmpc.yaml")
     kick = np.array([0.0, 0.0, sc.operation.pilot_depth_m])
-    times = []
+    args = (kick, np.asarray(sc.targets), ModelParams.from_scenario(sc), 0.85, 0.02, 501)
+    solve_plan = getattr(nmpc_path, "_solve_plan", nmpc_path.plan)  # (no cache before)
+    times, cached = [], []
     for _ in range(3):
         t0 = time.perf_counter()
-        r = plan(kick, np.asarray(sc.targets), ModelParams.from_scenario(sc), 0.85, 0.02)
+        r = solve_plan(*args)
         times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        nmpc_path.plan(*args)
+        cached.append(time.perf_counter() - t0)
     print(
         f"NMPC path plan S3 (5.1°, slide ≤ 0.85): {np.median(times):.2f} s median of 3 "
-        f"({r.guesses} initial guesses), cost {r.cost_m:.4f} m"
+        f"({r.guesses} initial guesses), cost {r.cost_m:.4f} m; a configuration planned "
+        f"before (a run's build from the second on): {1e3 * np.median(cached):.1f} ms"
     )
     t0 = time.perf_counter()
     from sim_core.control.nmpc_kernels import jit_kernels
@@ -235,12 +248,12 @@ def main() -> None:
             settings.append(("nmpc", "today: compiled, 3 iterations", {**base, **TODAY_SETTING}))
             continue
         settings += [
-            ("nmpc", "default: compiled, real-time iteration", {**base, **DEFAULT}),
-            ("nmpc", "pure path (CasADi VM), real-time it.", {**base, **PURE}),
+            ("nmpc", "default: compiled, 2 iterations", {**base, **DEFAULT}),
+            ("nmpc", "pure path (CasADi VM), 2 iterations", {**base, **PURE}),
         ]
         if n == a.horizons[0]:
             settings += [
-                ("nmpc", "compiled, 2 iterations", {**base, **DEFAULT, "max_iter": 2}),
+                ("nmpc", "compiled, real-time iteration", {**base, **DEFAULT, "max_iter": 1}),
                 ("nmpc", "compiled, 3 iterations", {**base, **DEFAULT, "max_iter": 3}),
                 ("nmpc", "compiled, qpOASES", {**base, **DEFAULT, "nmpc_qp_solver": "qpoases"}),
                 ("nmpc", "sparse QP, qrqp (pure)", {**base, **PURE, "nmpc_qp": "sparse"}),
@@ -264,7 +277,7 @@ def main() -> None:
     if a.today:
         return
     for n in a.horizons:
-        f = results[("default: compiled, real-time iteration", n)]
+        f = results[("default: compiled, 2 iterations", n)]
         if n in TODAY:
             med, _, cmed, cp95, rtf, rtf_cpu, _ = TODAY[n]
             print(
@@ -273,7 +286,7 @@ def main() -> None:
                 f"factor {f['realtime_factor']:.0f} / {rtf:.0f} (CPU {f['rtf_cpu']:.0f} / "
                 f"{rtf_cpu:.0f})"
             )
-    print(_split(results[("default: compiled, real-time iteration", a.horizons[0])]))
+    print(_split(results[("default: compiled, 2 iterations", a.horizons[0])]))
     if a.codegen:
         codegen(a.horizons[0])
 
