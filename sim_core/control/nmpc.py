@@ -98,6 +98,19 @@ class NMPC(PredictiveController):
         par = split_par(P, n)
         us = [U[:, j] for j in range(c)]
         xs = [X[:, k] for k in range(n)]
+        w = ca.vertcat(ca.vec(X), ca.vec(U), S)
+        r = residuals(xs, us, par, cfg, params, self.sc)
+        self.nw = w.shape[0]
+        self.ng = nx * n + 2 * n
+        self.n_dyn = nx * n
+        self.nz = self.nw - self.n_dyn
+        self._bounds()
+        compiled = cfg.nlp_solver == "sqp" and cfg.nmpc_qp == "condensed"
+        kern = jit_kernels() if compiled and cfg.nmpc_kernel == "auto" else None
+        if kern is not None:  # the shooting is the kernels': no symbolic RK4 needed
+            self._build_compiled(kern, w, P, th, r, ca.jacobian(r, w))
+            return
+        self.kernel = "casadi"  # the pure path: CasADi Functions in its virtual machine
         hs = step_lengths(cfg)
         g_dyn = []
         x_prev = par["x0"]
@@ -108,16 +121,8 @@ class NMPC(PredictiveController):
         wob = X[6, :].T
         g_band = ca.vertcat(wob + S, wob - S)  # ≥ wob_min, ≤ wob_max
         g = ca.vertcat(*g_dyn, g_band)
-        w = ca.vertcat(ca.vec(X), ca.vec(U), S)
-        r = residuals(xs, us, par, cfg, params, self.sc)
         lin_cost = cfg.w_wob_band * ca.sum1(S) + 0.5 * _SLACK_REG * ca.sumsqr(S)
         f = 0.5 * ca.sumsqr(r) + lin_cost
-        self.nw = w.shape[0]
-        self.ng = g.shape[0]
-        self.n_dyn = nx * n
-        self.nz = self.nw - self.n_dyn
-        self._bounds()
-        self.kernel = "casadi"  # the pure path: CasADi Functions in its virtual machine
         if cfg.nlp_solver == "ipopt":
             self.solver = ca.nlpsol(
                 "nmpc",
@@ -139,11 +144,6 @@ class NMPC(PredictiveController):
             )
             return
         Jr = ca.jacobian(r, w)
-        compiled = cfg.nmpc_qp == "condensed" and cfg.nmpc_kernel == "auto"
-        kern = jit_kernels() if compiled else None
-        if kern is not None:
-            self._build_compiled(kern, w, P, th, r, Jr)
-            return
         H = ca.mtimes(Jr.T, Jr) + ca.hessian(lin_cost, w)[0]
         H = H + _REG * ca.SX.eye(self.nw)
         grad = ca.mtimes(Jr.T, r) + ca.gradient(lin_cost, w)
