@@ -44,11 +44,11 @@ PURE = {**DEFAULT, "nmpc_kernel": "pure"}
 TODAY_SETTING = {**DEFAULT, "max_iter": 3}  # the default before: compiled, 3 SQP iterations
 # `--today` on this tree with the NMPC's files of 300530a (sim_core/control/nmpc.py,
 # mpc_common.py, sim_core/planning/nmpc_path.py, sim_core/config.py: today's controller on
-# today's loop), seed 1, headless, load average ~3.7 on the two shared cores: horizon →
+# today's loop), seed 1, headless, load average ~1.6 on the two shared cores: horizon →
 # (median ms, p95 ms, CPU median ms, CPU p95 ms, × real time wall, × real time CPU, score m)
 TODAY: dict[int, tuple[float, ...]] = {
-    10: (0.43, 0.57, 0.42, 0.56, 730, 731, 0.0263),
-    20: (0.79, 0.95, 0.79, 0.94, 548, 593, 0.0212),
+    10: (0.40, 0.50, 0.40, 0.48, 782, 785, 0.0263),
+    20: (0.75, 0.90, 0.75, 0.89, 627, 628, 0.0212),
 }
 
 
