@@ -1,6 +1,6 @@
 # S3 "competition-realistic" with full noise and bias (thesis §8.4.2, SPEC §12): accelerometer and
 # magnetometer bias 0.05, noise 0.01, process noise 1e-8 on Euler and position rates.
-# Controller: NMPC (multiple shooting, Gauss-Newton real-time iteration); reference: cubic spline through the targets.
+# Controller: NMPC (multiple shooting, Gauss-Newton SQP, 2 iterations a step, warm-started); reference: cubic spline through the targets.
 # One of the six combinations of the thesis's results table; the thesis scored
 # 0.0557 m (real) / 0.0492 m (estimated) for this combination.
 # Expect: finishes; see benchmarks/bench_thesis_table.py for the median and spread over seeds.
