@@ -38,9 +38,10 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
   a full turn; the cost twice the converged one's) and made the real-time iteration steer worse
   (0.0290 m). With the warm start above, seeds 1–10: 1 iteration 0.0260 m (seeds 1–5 0.0266),
   2 iterations 0.0238 m (the default), 3 iterations 0.0240 m; at horizon 20, 2 iterations
-  0.0117 m while the real-time iteration loses the plan there (0.26 m: its iterates swing the
-  tool-face rate from bound to bound); with the spline path 2 iterations 0.0337 m, 3 iterations
-  0.0335 m. See benchmarks/bench_mpc_speed.py for the measured times;
+  0.0117 m (3 iterations with the old warm start: 0.0356 m) while the real-time iteration
+  loses the plan there (0.26 m: its iterates swing the tool-face rate from bound to bound);
+  with the spline path 2 iterations 0.0337 m, 3 iterations 0.0335 m. See
+  benchmarks/bench_mpc_speed.py for the measured times;
 - "ipopt": the same NLP with ipopt (exact Hessian, MUMPS, ≤ 30 iterations), warm-started —
   the reference.
 """
@@ -98,6 +99,19 @@ class NMPC(PredictiveController):
         par = split_par(P, n)
         us = [U[:, j] for j in range(c)]
         xs = [X[:, k] for k in range(n)]
+        w = ca.vertcat(ca.vec(X), ca.vec(U), S)
+        r = residuals(xs, us, par, cfg, params, self.sc)
+        self.nw = w.shape[0]
+        self.ng = nx * n + 2 * n
+        self.n_dyn = nx * n
+        self.nz = self.nw - self.n_dyn
+        self._bounds()
+        compiled = cfg.nlp_solver == "sqp" and cfg.nmpc_qp == "condensed"
+        kern = jit_kernels() if compiled and cfg.nmpc_kernel == "auto" else None
+        if kern is not None:  # the shooting is the kernels': no symbolic RK4 needed
+            self._build_compiled(kern, w, P, th, r, ca.jacobian(r, w))
+            return
+        self.kernel = "casadi"  # the pure path: CasADi Functions in its virtual machine
         hs = step_lengths(cfg)
         g_dyn = []
         x_prev = par["x0"]
@@ -108,16 +122,8 @@ class NMPC(PredictiveController):
         wob = X[6, :].T
         g_band = ca.vertcat(wob + S, wob - S)  # ≥ wob_min, ≤ wob_max
         g = ca.vertcat(*g_dyn, g_band)
-        w = ca.vertcat(ca.vec(X), ca.vec(U), S)
-        r = residuals(xs, us, par, cfg, params, self.sc)
         lin_cost = cfg.w_wob_band * ca.sum1(S) + 0.5 * _SLACK_REG * ca.sumsqr(S)
         f = 0.5 * ca.sumsqr(r) + lin_cost
-        self.nw = w.shape[0]
-        self.ng = g.shape[0]
-        self.n_dyn = nx * n
-        self.nz = self.nw - self.n_dyn
-        self._bounds()
-        self.kernel = "casadi"  # the pure path: CasADi Functions in its virtual machine
         if cfg.nlp_solver == "ipopt":
             self.solver = ca.nlpsol(
                 "nmpc",
@@ -139,11 +145,6 @@ class NMPC(PredictiveController):
             )
             return
         Jr = ca.jacobian(r, w)
-        compiled = cfg.nmpc_qp == "condensed" and cfg.nmpc_kernel == "auto"
-        kern = jit_kernels() if compiled else None
-        if kern is not None:
-            self._build_compiled(kern, w, P, th, r, Jr)
-            return
         H = ca.mtimes(Jr.T, Jr) + ca.hessian(lin_cost, w)[0]
         H = H + _REG * ca.SX.eye(self.nw)
         grad = ca.mtimes(Jr.T, r) + ca.gradient(lin_cost, w)
