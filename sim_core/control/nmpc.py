@@ -39,7 +39,9 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
   (0.0290 m). With the warm start above, seeds 1–10: 1 iteration 0.0260 m (seeds 1–5 0.0266),
   2 iterations 0.0238 m (the default), 3 iterations 0.0240 m; at horizon 20, 2 iterations
   0.0117 m (3 iterations with the old warm start: 0.0356 m) while the real-time iteration
-  loses the plan there (0.26 m: its iterates swing the tool-face rate from bound to bound);
+  loses the plan there (0.26 m: its iterates swing the tool-face rate from bound to bound; a
+  larger Levenberg term holds one horizon and loses the other: 1e-1 scored 0.020 m at 20 and
+  0.048 m at 10, 1e-2 0.025 m at 10 and 0.13 m at 20);
   with the spline path 2 iterations 0.0337 m, 3 iterations 0.0335 m. See
   benchmarks/bench_mpc_speed.py for the measured times;
 - "ipopt": the same NLP with ipopt (exact Hessian, MUMPS, ≤ 30 iterations), warm-started —
