@@ -25,12 +25,14 @@ class SlowBuilder:
         self.ended: list[str] = []
         self.threads: list[threading.Thread] = []
         self.fail: Exception | None = None
+        self.heeds_cancel = threading.Event()  # cleared: a build under way ignores cancelling
+        self.heeds_cancel.set()
 
     def __call__(self, sc, seed, cancelled):
         self.entered.append(seed)
         self.threads.append(threading.current_thread())
         while not self.release.wait(0.01):
-            if cancelled():
+            if self.heeds_cancel.is_set() and cancelled():
                 self.ended.append("cancelled")
                 from server.builds import BuildCancelled
 
@@ -106,11 +108,15 @@ def test_a_newer_request_supersedes_a_build_under_way(slow):
 def test_a_waiting_request_is_superseded_at_once(slow):
     s = _session(slow)
     try:
+        # build a does not stop before b and c have come (else b could start meanwhile)
+        slow.heeds_cancel.clear()
         a = s.rebuild(scenario=s.sc, what="a", seed=1)
         wait_for(lambda: slow.entered == [1], what="build a to start")
         b = s.rebuild(scenario=s.sc, what="b", seed=2)
         c = s.rebuild(scenario=s.sc, what="c", seed=3)
-        assert b.result(5).code == 409  # never built: replaced while waiting
+        assert b.result(5).code == 409  # never built: replaced while waiting, a still under way
+        assert slow.entered == [1]
+        slow.heeds_cancel.set()
         assert a.result(10).code == 409
         slow.release.set()
         assert c.result(30).ok and s.record.info.seed == 3
