@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
@@ -31,7 +30,7 @@ import httpx
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from server.riglink.testing import EmulatorProcess, free_port, read_truth_log  # noqa: E402
+from server.riglink.testing import EmulatorProcess, read_truth_log, serve_rig  # noqa: E402
 from server.testing import follow_feed  # noqa: E402
 
 
@@ -65,16 +64,8 @@ def _wait_state(base: str, timeout: float) -> dict:
 def bench(protocol: str, rate_hz: float, seconds: float) -> dict:
     speed = rate_hz / 10.0
     log = Path(tempfile.mkdtemp()) / "truth.jsonl"
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
     with EmulatorProcess(protocol, "--speed", f"{speed:g}", truth_log=log) as emu:
-        cmd = [sys.executable, "-m", "server.cli", "serve", "--rig", emu.url, "--port", str(port)]
-        srv = subprocess.Popen(
-            [*cmd, "--viser-port", str(free_port())],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            env=dict(os.environ, PYTHONPATH=str(ROOT)),
-        )
+        srv, base = serve_rig(emu.url)
         got: list = []
         stop = threading.Event()
         reader = threading.Thread(

@@ -17,6 +17,11 @@ from sim_core.supervisor import DRILLING_MODES
 from sim_core.telemetry import Frame
 
 
+def alarm(level: str, code: str, message: str) -> dict:
+    """One rig-floor alarm as the page and the feed carry it (level: alarm, warning or info)."""
+    return {"level": level, "code": code, "message": message}
+
+
 def next_guidance(frame: Frame):
     """The first target still ahead of the bit, or None."""
     return next((g for g in frame.guidance if g.remaining), None)
@@ -78,13 +83,13 @@ def shadow_alarms(frame: Frame, sc: Scenario) -> list[dict]:
         "depth": sh.mean_depth_m * 100.0,
     }
     return [
-        {
-            "level": "alarm",
-            "code": f"shadow_{k}",
-            "message": f"model mismatch or sensor fault: {SHADOW_LABELS[k]} residual "
+        alarm(
+            "alarm",
+            f"shadow_{k}",
+            f"model mismatch or sensor fault: {SHADOW_LABELS[k]} residual "
             f"{now[k]:+.3g} {lim[k]['unit']} (mean over {lim['window_s']:g} s) past "
             f"{lim[k]['threshold']:g}",
-        }
+        )
         for k in sh.alarms
     ]
 
@@ -114,7 +119,7 @@ def alarms(
     out: list[dict] = []
 
     def add(level: str, code: str, message: str) -> None:
-        out.append({"level": level, "code": code, "message": message})
+        out.append(alarm(level, code, message))
 
     if error:
         add("alarm", "error", f"twin stopped: {error}")

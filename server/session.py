@@ -266,7 +266,7 @@ class Session:
             return Twin(sc, seed=seed, checkpoint=checkpoint)
         from server.riglink.mirror import MirrorSource
 
-        source = MirrorSource(self.link, sc.dt_s)
+        source = MirrorSource(self.link, sc.dt_s, keep_backlog=self.record_dir is not None)
         try:
             twin = Twin(mirror_scenario(sc), source=source, seed=seed, checkpoint=checkpoint)
         except BaseException:
@@ -885,7 +885,7 @@ class Session:
             "phase": str(self.latest.get("phase", "vertical")),
             "reason": f"the run failed: {self.error}",
             "status": status,
-            "alarms": [{"level": "alarm", "code": "error", "message": str(self.error)}],
+            "alarms": [alarm_rules.alarm("alarm", "error", str(self.error))],
             "tool_face": None,
             "guidance": [],
             "recent_transitions": [],

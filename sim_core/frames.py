@@ -127,13 +127,11 @@ def norm(v: np.ndarray) -> float:
 
 # ----------------------------------------------------------------------------- angles
 def wrap_to_pi(a):
-    """Wrap angle(s) to [−π, π)."""
+    """Wrap angle(s) to [−π, π), rad: a float for a float (Python's % and numpy's give the same
+    number; the loop's scalars skip numpy's overhead), an array for anything else."""
+    if isinstance(a, float):
+        return (a + math.pi) % TWO_PI - math.pi
     return (np.asarray(a) + math.pi) % TWO_PI - math.pi
-
-
-def wrap_angle(a: float) -> float:
-    """`wrap_to_pi` of one float (the same number: Python's % and numpy's agree), rad."""
-    return (a + math.pi) % TWO_PI - math.pi
 
 
 def unwrap_near(angle: float, reference: float) -> float:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sim_core.frames import TWO_PI, bit_direction_i, inclination_azimuth, wrap_angle
+from sim_core.frames import TWO_PI, bit_direction_i, inclination_azimuth, wrap_to_pi
 
 
 @dataclass(frozen=True)
@@ -360,7 +360,7 @@ def guidance_std(
         dp, tp = _dls_and_tool_face(xp[0:3], xp[3:6], tgt, magnetic)
         dm, tm = _dls_and_tool_face(xm[0:3], xm[3:6], tgt, magnetic)
         jac[0, j] = (dp - dm) / (2.0 * h)
-        jac[1, j] = wrap_angle(tp - tm) / (2.0 * h)
+        jac[1, j] = wrap_to_pi(tp - tm) / (2.0 * h)
     cov = jac @ np.asarray(cov_pt_i, dtype=float) @ jac.T
     s_dls = math.sqrt(max(cov[0, 0], 0.0)) if math.isfinite(cov[0, 0]) else math.nan
     s_tf = math.sqrt(max(cov[1, 1], 0.0)) if math.isfinite(cov[1, 1]) else math.nan

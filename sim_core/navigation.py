@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_core.estimation import Estimate
-from sim_core.frames import R_I_IC, bit_direction_i_xyz
+from sim_core.frames import R_I_IC, bit_direction_i_xyz, norm
 from sim_core.guidance import position_direction_cov as _cov
 from sim_core.model import ParamStore
 from sim_core.plant import PlantState
@@ -58,7 +58,7 @@ class HoleDirection:
     def update(self, bit_i: np.ndarray) -> np.ndarray:
         """Feed the bit position now; returns the unit hole direction."""
         d = bit_i - self.last_i
-        step = math.sqrt(float(d @ d))
+        step = norm(d)
         if step > 0.0:
             e = math.exp(-step / self.memory)
             vx, vy, vz = self._v
@@ -84,7 +84,7 @@ class HoleDirection:
 
     def _normalised(self) -> np.ndarray:
         v = np.array(self._v)
-        return v / math.sqrt(float(v @ v))  # numpy's dot (its rounding), as the memory always had
+        return v / norm(v)  # numpy's dot (its rounding), as the memory always had
 
     @property
     def unit(self) -> np.ndarray:

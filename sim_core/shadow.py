@@ -36,7 +36,7 @@ import numpy as np
 
 from sim_core.config import Scenario
 from sim_core.estimation import Estimate
-from sim_core.frames import body_axis_i, inclination_azimuth, wrap_angle
+from sim_core.frames import body_axis_i, inclination_azimuth, wrap_to_pi
 from sim_core.model import ParamStore
 from sim_core.plant import Command, Plant
 from sim_core.sensors import Measurement, gravity_tilt_angles
@@ -114,7 +114,7 @@ class ShadowModel:
         res = {
             "wob": m.wob_n - float(p.x[6]),
             "inc": inc_m - inc_p,
-            "az": wrap_angle(az_m - az_p),
+            "az": wrap_to_pi(az_m - az_p),
             "depth": m.hm_pos_m - p.p_hm,
         }
         means = {}

@@ -74,5 +74,17 @@ class SimulatedRig:
             rng.normal(0.0, nz.td_torque_noise_nm) if nz.td_torque_noise_nm > 0 else 0.0
         )
         return Measurement(
-            p.t, hm_pos, p.hm_rpm, p.td_rpm, p.td_angle, torque, wob, ph, th, ps, acc, mag, gyro
+            t_s=p.t,
+            hm_pos_m=hm_pos,
+            hm_rpm=p.hm_rpm,
+            td_rpm=p.td_rpm,
+            td_angle_rad=p.td_angle,
+            td_torque_nm=torque,
+            wob_n=wob,
+            imu_phi=ph,
+            imu_theta=th,
+            imu_psi=ps,
+            acc_b=acc,
+            mag_b=mag,
+            gyro_b=gyro,
         )

@@ -292,13 +292,10 @@ def _names(prefix: str, parts: tuple[str, ...] | None, n: int) -> tuple[str, ...
 def _flat_record(out: dict, prefix: str, record: Any) -> None:
     for name, key, parts in _plan(type(record), prefix):
         v = getattr(record, name)
-        how = _HOW.get(type(v))
-        if how is None:
-            how = _how(type(v))
-        if how is _keep:
+        if type(v) in _SCALARS:
             out[key] = v
         else:
-            how(out, key, v, parts)
+            _flat_into(out, key, v, parts)
 
 
 def _keep(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
@@ -313,15 +310,12 @@ def _bool(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None
     out[prefix] = int(v)
 
 
-def _ndarray(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
-    if v.ndim == 1:
-        out.update(zip(_names(prefix, parts, len(v)), v.tolist(), strict=True))
-    else:
-        out.update(zip(_names(prefix, parts, len(v)), v, strict=True))
-
-
 def _sequence(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
     out.update(zip(_names(prefix, parts, len(v)), v, strict=True))
+
+
+def _ndarray(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:
+    _sequence(out, prefix, v.tolist() if v.ndim == 1 else v, parts)
 
 
 def _list(out: dict, prefix: str, v: Any, parts: tuple[str, ...] | None) -> None:

@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from server.alarms import alarm
 from server.recording.codec import dumps, loads
 from server.recording.rows import RowDecoder, RowEncoder
 
@@ -255,29 +256,24 @@ def recording_alarms(status: RecorderStatus | None) -> list[dict]:
     out = []
     if status.error:
         out.append(
-            {
-                "level": "alarm",
-                "code": "recording_failed",
-                "message": f"recording stopped: {status.error} ({status.path})",
-            }
+            alarm("alarm", "recording_failed", f"recording stopped: {status.error} ({status.path})")
         )
     if status.dropped:
         out.append(
-            {
-                "level": "alarm",
-                "code": "recording_dropped",
-                "message": f"recording: {status.dropped} records not recorded (the writer "
-                "could not keep up)",
-            }
+            alarm(
+                "alarm",
+                "recording_dropped",
+                f"recording: {status.dropped} records not recorded (the writer could not keep up)",
+            )
         )
     if status.behind:
         out.append(
-            {
-                "level": "warning",
-                "code": "recording_behind",
-                "message": f"recording {status.lag_s:.1f} s behind ({status.backlog} records "
+            alarm(
+                "warning",
+                "recording_behind",
+                f"recording {status.lag_s:.1f} s behind ({status.backlog} records "
                 "queued); the run is held back until it catches up",
-            }
+            )
         )
     return out
 

@@ -18,17 +18,24 @@ import dataclasses
 import threading
 from collections import deque
 
+from server.alarms import alarm
 from server.riglink.link import LinkError, RigLink
 from sim_core.plant import Command
 from sim_core.sensors import Measurement
 
-MAX_BACKLOG = 100_000  # samples kept for a recording that may still begin (~1 h at 30 Hz)
+MAX_BACKLOG = 20_000  # samples kept for a recording still to begin (the run's build: seconds)
 
 
 class MirrorSource:
     """A Source for Twin(…, source=MirrorSource(link, dt)); see the module docstring."""
 
-    def __init__(self, link: RigLink, dt_s: float, first_sample_wait_s: float = 10.0):
+    def __init__(
+        self,
+        link: RigLink,
+        dt_s: float,
+        first_sample_wait_s: float = 10.0,
+        keep_backlog: bool = False,
+    ):
         self.link = link
         self.dt = dt_s
         # a rig's clock is quantised (OPC UA 100 ns, WITS0 1 ms): a sample this close after a
@@ -39,9 +46,9 @@ class MirrorSource:
         self.held: Measurement | None = None
         self.tick_t = 0.0  # time of the tick the twin takes next
         self.samples_used = 0
-        # the samples taken for ticks, kept until a recording asks for them (`backlog`): the
-        # run's recording begins only once the run is built, on samples heard before
-        self._taken: list[Measurement] | None = []
+        # with keep_backlog, the samples taken for ticks, kept until the run's recording asks
+        # for them (`backlog`): it begins only once the run is built, on samples heard before
+        self._taken: list[Measurement] | None = [] if keep_backlog else None
         self.name = f"rig {link.url}"  # the run's source (RunInfo.source)
         # each MirrorSource hears every sample itself (a new run's twin may be built while the
         # current one still runs); the newest sample so far starts it
@@ -63,8 +70,9 @@ class MirrorSource:
         self._first.set()
 
     def backlog(self) -> list[Measurement]:
-        """The samples this run has heard so far, oldest first: those taken for its ticks and
-        those not yet taken (for `RigLink.add_listener(first=…)`). Kept for one call only."""
+        """The samples this run has heard so far, oldest first (for `RigLink.add_listener(
+        first=…)`): those taken for its ticks (built with keep_backlog; kept for one call only)
+        and those not yet taken."""
         taken, self._taken = self._taken or [], None
         return taken + list(self.pending)
 
@@ -97,7 +105,7 @@ class MirrorSource:
             if self._taken is not None:
                 self._taken.append(self.held)
                 if len(self._taken) > MAX_BACKLOG:
-                    self._taken = None  # nobody asked: stop keeping them
+                    self._taken = None  # no recording began: stop keeping them
         if self.held is None:
             raise LinkError(f"{self.link.url}: no sample from the rig yet")
         return dataclasses.replace(self.held, t_s=t)
@@ -136,21 +144,13 @@ def mirror_alarms(status) -> list[dict]:
     age = status.age_s
     if status.lost:
         out.append(
-            {
-                "level": "alarm",
-                "code": "rig_link_lost",
-                "message": f"rig link lost: no sample for {age:.0f} s ({status.url})",
-            }
+            alarm(
+                "alarm", "rig_link_lost", f"rig link lost: no sample for {age:.0f} s ({status.url})"
+            )
         )
     elif status.stale:
         what = "no sample yet" if age is None else f"no sample for {age:.1f} s"
-        out.append(
-            {
-                "level": "alarm",
-                "code": "rig_link_stale",
-                "message": f"rig link stale: {what} ({status.url})",
-            }
-        )
+        out.append(alarm("alarm", "rig_link_stale", f"rig link stale: {what} ({status.url})"))
     if status.rejected or status.dropped:
         reasons = ", ".join(
             f"{k} {v}"
@@ -159,19 +159,14 @@ def mirror_alarms(status) -> list[dict]:
             in ("nan", "out_of_range", "missing", "unparsable", "duplicate", "time_backwards")
         )
         out.append(
-            {
-                "level": "warning",
-                "code": "rig_samples_bad",
-                "message": f"rig samples rejected {status.rejected}, dropped "
-                f"{status.dropped} ({reasons})",
-            }
+            alarm(
+                "warning",
+                "rig_samples_bad",
+                f"rig samples rejected {status.rejected}, dropped {status.dropped} ({reasons})",
+            )
         )
     if status.stuck:
         out.append(
-            {
-                "level": "warning",
-                "code": "rig_signal_stuck",
-                "message": f"rig signal stuck: {', '.join(status.stuck)}",
-            }
+            alarm("warning", "rig_signal_stuck", f"rig signal stuck: {', '.join(status.stuck)}")
         )
     return out

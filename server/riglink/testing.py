@@ -41,6 +41,17 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def serve_rig(rig_url: str, *extra: str, stderr=subprocess.DEVNULL) -> tuple[subprocess.Popen, str]:
+    """`drilltwin serve --rig rig_url [extra…]` in a child process on a free port, its 3-D
+    view on a port the system picks; (the process, its base URL). The caller stops it
+    (`server.testing.stop_process`)."""
+    port = free_port()
+    cmd = [sys.executable, "-m", "server.cli", "serve", "--rig", rig_url, "--port", str(port)]
+    cmd += ["--viser-port", "0", *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=stderr, env=dict(os.environ))
+    return proc, f"http://127.0.0.1:{port}"
+
+
 class EmulatorProcess:
     def __init__(
         self,

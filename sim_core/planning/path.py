@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from sim_core.frames import norm
+
 #: Default forward search window of `ReferencePath.project` when a hint is given (m).
 DEFAULT_WINDOW_M = 0.05
 #: Default back margin of `ReferencePath.project` behind the hint (m).
@@ -130,7 +132,7 @@ class ReferencePath:
         t = cache.get(i)
         if t is None:
             d = self._seg[i]  # type: ignore[attr-defined]
-            t = d / math.sqrt(float(d @ d))  # np.linalg.norm's number
+            t = d / norm(d)
             t.setflags(write=False)
             cache[i] = t
         return t

@@ -41,3 +41,11 @@ def cdp_screenshot(ctx, page, path: Path) -> bytes:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(png)
     return png
+
+
+def open_page(ctx) -> tuple:
+    """A new page of the context and the list its uncaught script errors collect in."""
+    page = ctx.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    return page, errors

@@ -14,7 +14,7 @@ from server.app import Settings
 from server.planner.scene import ROOT_NODE
 from server.testing import LiveServer
 from sim_core.config import load_scenario
-from tests.browser.chromium import ARTIFACTS, ROOT, needs_chromium
+from tests.browser.chromium import ARTIFACTS, ROOT, needs_chromium, open_page
 from tests.server.conftest import wait_for
 
 pytestmark = [*needs_chromium, pytest.mark.slow]
@@ -46,9 +46,7 @@ def _only(page, selector: str, values: list[str]) -> None:
 
 def test_targets_in_rows_appear_load_into_the_twin(browser_ctx, live):
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    page = browser_ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page, errors = open_page(browser_ctx)
     asked: list[str] = []
 
     def answer(dialog) -> None:  # the page asks for the control token (window.prompt)

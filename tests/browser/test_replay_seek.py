@@ -15,7 +15,7 @@ from server.testing import LiveServer
 from sim_core.config import load_scenario
 from sim_core.playback import FramePlayer
 from sim_core.twin import Twin
-from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromium
+from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromium, open_page
 
 pytestmark = needs_chromium
 N_FRAMES = 1500  # 150 s of the run
@@ -44,9 +44,7 @@ def _clock_s(page) -> float:
 
 def test_seek_from_the_page(browser_ctx, replay):
     srv, frames = replay
-    page = browser_ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page, errors = open_page(browser_ctx)
     page.goto(srv.url + "/")
     page.wait_for_selector("#feed-status.on")
     page.wait_for_selector("#seek-box", state="visible")

@@ -16,7 +16,7 @@ import pytest
 from server.app import Settings
 from server.testing import LiveServer
 from sim_core.config import load_scenario
-from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromium
+from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromium, open_page
 
 pytestmark = needs_chromium
 
@@ -34,9 +34,7 @@ def _text(page, sel: str) -> str:
 
 def test_rig_floor_live_numbers_and_jam_recovery(browser_ctx, live):
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    page = browser_ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page, errors = open_page(browser_ctx)
     page.goto(live.url + "/")
     page.wait_for_selector("#feed-status.on")
 
@@ -126,9 +124,7 @@ def test_viser_client_screenshot_legend_plots_and_a_clean_console(browser_ctx, l
 
 
 def test_shadow_residuals_are_plotted(browser_ctx, live):
-    page = browser_ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page, errors = open_page(browser_ctx)
     page.goto(live.url + "/")
     page.wait_for_selector("#shadow-box:not([hidden])")
     page.wait_for_function(

@@ -17,7 +17,7 @@ import pytest
 from server.app import Settings
 from server.testing import LiveServer
 from sim_core.config import load_scenario
-from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromium
+from tests.browser.chromium import ARTIFACTS, ROOT, cdp_screenshot, needs_chromium, open_page
 
 pytestmark = needs_chromium
 
@@ -68,9 +68,7 @@ def _seq(page) -> int:
 
 def test_bent_angle_pick_kept_across_feed_messages_and_fitted(browser_ctx, live):
     assert _post(live, "reset", {}).status_code == 200  # a fresh run, before kick-off (×2)
-    page = browser_ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page, errors = open_page(browser_ctx)
     page.set_viewport_size({"width": 1280, "height": 800})
     page.goto(live.url + "/")
     page.wait_for_selector("#feed-status.on")
@@ -105,9 +103,7 @@ def test_layout_at_three_sizes_with_the_safety_alarm(browser_ctx, live):
     # a new run at ×5: vertical drilling lasts ~20 s and the safety sequence ~2 s of wall time
     assert _post(live, "speed", {"speed": 5}).status_code == 200
     assert _post(live, "reset", {}).status_code == 200
-    page = browser_ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page, errors = open_page(browser_ctx)
     page.set_viewport_size({"width": 1280, "height": 800})
     page.goto(live.url + "/")
     page.wait_for_selector("#feed-status.on")

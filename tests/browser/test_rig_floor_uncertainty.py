@@ -16,7 +16,7 @@ import pytest
 from server.app import Settings
 from server.testing import LiveServer
 from sim_core.config import load_scenario
-from tests.browser.chromium import ARTIFACTS, ROOT, needs_chromium
+from tests.browser.chromium import ARTIFACTS, ROOT, needs_chromium, open_page
 
 pytestmark = needs_chromium
 
@@ -34,9 +34,7 @@ def _pct(p: float) -> str:
 
 def test_hit_probabilities_and_guidance_plus_minus_on_the_page(browser_ctx, live):
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    page = browser_ctx.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    page, errors = open_page(browser_ctx)
     page.goto(live.url + "/")
     page.wait_for_selector("#feed-status.on")
     # the bit past T1's depth (its final probability shown), T2 and T3 ahead

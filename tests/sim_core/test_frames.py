@@ -21,7 +21,6 @@ from sim_core.frames import (
     rot_y,
     tangent_from_inclination_azimuth,
     unwrap_near,
-    wrap_angle,
     wrap_to_pi,
 )
 
@@ -87,7 +86,7 @@ def test_the_loops_scalar_forms_give_numpys_numbers(v, a, phi, theta, psi, alpha
     """The loop's cheaper forms are the same numbers, bit for bit (the golden runs rest on it)."""
     x = np.array(v, dtype=float)
     assert norm(x) == float(np.linalg.norm(x))
-    assert wrap_angle(a) == float(wrap_to_pi(a))
+    assert wrap_to_pi(a) == float(wrap_to_pi(np.array(a)))  # a float: as numpy wraps it
     assert np.array_equal(
         np.array(bit_direction_i_xyz(phi, theta, psi, alpha)),
         bit_direction_i(phi, theta, psi, alpha),

@@ -27,6 +27,17 @@ os.environ.update(RAY_ENV)
 #: target within the bit's radius). A larger bend (8°) would reach it too, but rotating with the
 #: drill pipe bent that tightly trips the twist-off limit (sim_core/mechanics.py).
 HARD_TARGETS = [[0.0, 0.0, 0.2], [0.08, 0.0, 0.5], [0.2, 0.05, 0.8]]
+#: S3's targets, and a plan of them small enough for the live service's tests (one option)
+S3 = [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5], [0.2, 0.05, 0.8]]
+SMALL_REQUEST = {
+    "targets": S3,
+    "bent_angles": [6.0],
+    "paths": ["spline"],
+    "controllers": ["pid"],
+    "seeds": 2,
+    "screen_seeds": 1,
+    "top_k": 1,
+}
 HARD_REQUEST = {
     "targets": HARD_TARGETS,
     "bent_angles": [5.1, 6.0],

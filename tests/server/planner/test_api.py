@@ -13,17 +13,8 @@ from server.app import Settings
 from server.testing import LiveServer
 from sim_core.config import scenario_from_dict
 from tests.server.conftest import s3_noisy, wait_for
-
-S3 = [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5], [0.2, 0.05, 0.8]]
-SMALL = {
-    "targets": S3,
-    "bent_angles": [6.0],
-    "paths": ["spline"],
-    "controllers": ["pid"],
-    "seeds": 2,
-    "screen_seeds": 1,
-    "top_k": 1,
-}
+from tests.server.planner.conftest import S3
+from tests.server.planner.conftest import SMALL_REQUEST as SMALL
 
 
 @pytest.fixture(scope="module")

@@ -19,8 +19,7 @@ from server.planner.scene import ROOT_NODE, CandidatePaths, dashed, label_point
 from server.planner.state import median_run
 from server.testing import LiveServer
 from tests.server.conftest import s3_noisy, wait_for
-
-S3 = [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5], [0.2, 0.05, 0.8]]
+from tests.server.planner.conftest import S3, SMALL_REQUEST
 
 
 @pytest.fixture
@@ -177,15 +176,7 @@ def test_plan_json_carries_the_best_options_median_runs(hard_plan):
 
 @pytest.mark.slow
 def test_live_service_shows_a_plans_paths_in_the_3d_view():
-    small = {
-        "targets": S3,
-        "bent_angles": [6.0],
-        "paths": ["spline"],
-        "controllers": ["pid"],
-        "seeds": 2,
-        "screen_seeds": 1,
-        "top_k": 1,
-    }
+    small = SMALL_REQUEST
     with (
         LiveServer(
             Settings(scenario=s3_noisy(), port=0, viser_port=0, speed=5.0, plan_workers=1)

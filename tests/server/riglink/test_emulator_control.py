@@ -17,7 +17,7 @@ import pytest
 
 from server import resources
 from server.riglink.opcua import OpcUaLink
-from server.riglink.testing import EmulatorProcess, free_port, read_truth_log
+from server.riglink.testing import EmulatorProcess, read_truth_log, serve_rig
 from sim_core.config import load_scenario
 from sim_core.model import ModelParams
 from sim_core.plant import Command
@@ -101,28 +101,15 @@ def test_json_client_drives_the_emulated_rig(tmp_path):
         assert emu.proc.poll() is None  # the bad lines did not hurt it
 
 
-def _serve(url: str, *extra: str, stderr=subprocess.PIPE):
-    port = free_port()
-    cmd = [sys.executable, "-m", "server.cli", "serve", "--rig", url, "--port", str(port)]
-    cmd += ["--viser-port", "0", *extra]
-    proc = subprocess.Popen(
-        cmd,
-        stdout=subprocess.DEVNULL,
-        stderr=stderr,
-        env=dict(os.environ, PYTHONPATH=str(ROOT)),
-    )
-    return proc, f"http://127.0.0.1:{port}"
-
-
 def test_serve_control_checks_write_access_and_drives_the_rig(tmp_path):
     with EmulatorProcess("opcua") as emu:  # its set-point nodes are read-only
-        proc, _ = _serve(emu.url, "--control")
+        proc, _ = serve_rig(emu.url, "--control", stderr=subprocess.PIPE)
         _, err = proc.communicate(timeout=120)
         assert proc.returncode == 2
         assert b"not writable (control was asked for)" in err
     log = tmp_path / "truth.jsonl"
     with EmulatorProcess("opcua", "--control", truth_log=log) as emu:
-        proc, base = _serve(emu.url, "--control", stderr=subprocess.DEVNULL)
+        proc, base = serve_rig(emu.url, "--control")
         try:
             _, st = wait_until(lambda: (s := _get(base + "/api/state")) and s["frame"] and s, 90)
             assert st is not None and st["status"]["mirror"]["control"]

@@ -47,6 +47,22 @@ def _truth_log(path) -> dict[float, dict]:
     return out
 
 
+def _listen(link, seconds: float) -> list:
+    """Every sample the link accepts over `seconds` of wall time."""
+    got = []
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        got += link.poll()
+        time.sleep(0.05)
+    return got
+
+
+def _matched(got: list, log) -> list[tuple]:
+    """(sample, the emulator's record of it) for each sample found in its truth log."""
+    truth = _truth_log(log)
+    return [(m, rec) for m in got if (rec := truth.get(round(m.utc_s, 3))) is not None]
+
+
 def _bit_depth(m, k_wc: float) -> float:
     rig = getattr(m, "rig", None)
     if rig:
@@ -70,18 +86,9 @@ def test_link_mirrors_the_emulator_and_survives_a_restart(protocol, tmp_path):
         link.start(wait_s=15)
         try:
             link.reset(wait_s=15)
-            got = []
-            t_end = time.monotonic() + 4.0
-            while time.monotonic() < t_end:
-                got += link.poll()
-                time.sleep(0.05)
-            truth = _truth_log(log)
-            matched = 0
-            for m in got:
-                rec = truth.get(round(m.utc_s, 3))
-                if rec is None:
-                    continue
-                matched += 1
+            got = _listen(link, 4.0)
+            matched = _matched(got, log)
+            for m, rec in matched:
                 sent = rec["sent"]
                 # what was sent comes back, to the wire's precision
                 for f in ("hm_pos_m", "wob_n", "td_rpm", "td_torque_nm", "imu_theta", "imu_psi"):
@@ -93,7 +100,9 @@ def test_link_mirrors_the_emulator_and_survives_a_restart(protocol, tmp_path):
                 assert m.wob_n == pytest.approx(tr["wob_n"], abs=4 * sc.noise.wob_noise_n + 1e-6)
                 inc, _ = inclination_azimuth(body_axis_i(m.imu_theta, m.imu_psi))
                 assert abs(inc - tr["inc_rad"]) < _tilt_tolerance(sc)
-            assert matched >= 50, f"only {matched} of {len(got)} samples matched the emulator's log"
+            assert len(matched) >= 50, (
+                f"only {len(matched)} of {len(got)} samples matched the emulator's log"
+            )
             st = link.status()
             assert st.connected and not st.stale and st.rejected == 0 and st.dropped == 0
             assert 15.0 < st.rate_hz < 25.0
@@ -200,18 +209,9 @@ def test_a_tool_reporting_raw_accelerometer_and_magnetometer(protocol, tmp_path)
         link.start(wait_s=15)
         try:
             link.reset(wait_s=15)
-            got = []
-            t_end = time.monotonic() + 3.0
-            while time.monotonic() < t_end:
-                got += link.poll()
-                time.sleep(0.05)
-            truth = _truth_log(log)
-            matched = 0
-            for m in got:
-                rec = truth.get(round(m.utc_s, 3))
-                if rec is None:
-                    continue
-                matched += 1
+            got = _listen(link, 4.0)
+            matched = _matched(got, log)
+            for m, rec in matched:
                 sent = rec["sent"]
                 if protocol == "opcua":
                     assert (
@@ -227,7 +227,7 @@ def test_a_tool_reporting_raw_accelerometer_and_magnetometer(protocol, tmp_path)
                 assert abs(wrap_to_pi(m.imu_phi - sent["imu_phi"])) < 1e-6
                 inc, _ = inclination_azimuth(body_axis_i(m.imu_theta, m.imu_psi))
                 assert abs(inc - rec["truth"]["inc_rad"]) < _tilt_tolerance(sc)
-            assert matched >= 30, f"only {matched} of {len(got)} samples matched"
+            assert len(matched) >= 30, f"only {len(matched)} of {len(got)} samples matched"
             st = link.status()
             assert st.rejected == 0 and st.dropped == 0
             twin = Twin(sc, source=link)  # the twin's EKF runs on them

@@ -84,7 +84,7 @@ def test_a_new_run_starts_from_the_newest_sample_and_the_old_one_stops_hearing()
 def test_the_backlog_holds_every_sample_the_run_heard_once():
     link = FakeLink()
     link.send(0.0, 1.0)  # heard before the source existed: the run starts on it
-    src = MirrorSource(link, dt_s=0.1)
+    src = MirrorSource(link, dt_s=0.1, keep_backlog=True)
     src.reset()
     for k in range(1, 6):
         link.send(0.05 * k, 1.0 + k)
@@ -92,3 +92,13 @@ def test_the_backlog_holds_every_sample_the_run_heard_once():
     backlog = src.backlog()
     assert [m.wob_n for m in backlog] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
     assert src.backlog() == list(src.pending)  # kept for one call only: then only the untaken
+
+
+def test_without_a_recording_no_backlog_is_kept():
+    link = FakeLink()
+    link.send(0.0, 1.0)
+    src = MirrorSource(link, dt_s=0.1)
+    src.reset()
+    link.send(0.1, 2.0)
+    src.step(None)
+    assert src.backlog() == list(src.pending) == []

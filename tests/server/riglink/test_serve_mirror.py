@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import httpx
@@ -22,11 +20,11 @@ import pytest
 
 from server.recording.replay import ReplaySource
 from server.recording.store import Recording
-from server.riglink.testing import EmulatorProcess, free_port, read_truth_log
+from server.riglink.testing import EmulatorProcess, read_truth_log, serve_rig
 from server.session import mirror_scenario
 from sim_core.config import load_scenario
 from sim_core.twin import Twin
-from tests.conftest import ROOT, SCENARIOS
+from tests.conftest import SCENARIOS
 from tests.server.recording.test_store import same
 
 pytestmark = pytest.mark.slow
@@ -64,28 +62,8 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
     sc = load_scenario(SCENARIOS / "s3-competition-noisy.yaml")
     log = tmp_path / "truth.jsonl"
     rec_dir = tmp_path / "rec"
-    port = free_port()
-    base = f"http://127.0.0.1:{port}"
     with EmulatorProcess(protocol, "--speed", SPEED, truth_log=log) as emu:
-        srv = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "server.cli",
-                "serve",
-                "--rig",
-                emu.url,
-                "--port",
-                str(port),
-                "--viser-port",
-                "0",
-                "--record",
-                str(rec_dir),
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            env=dict(os.environ, PYTHONPATH=str(ROOT)),
-        )
+        srv, base = serve_rig(emu.url, "--record", str(rec_dir))
         try:
             dt, st = wait_until(lambda: (s := _get(base + "/api/state")) and s["frame"] and s, 90)
             assert st is not None, "serve --rig did not come up"

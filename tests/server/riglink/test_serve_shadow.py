@@ -7,9 +7,6 @@ alarm for that signal only.
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 import time
 
 import pytest
@@ -17,11 +14,10 @@ import pytest
 from server import resources
 from server.riglink.connect import open_link
 from server.riglink.mirror import MirrorSource
-from server.riglink.testing import EmulatorProcess, free_port, read_truth_log
+from server.riglink.testing import EmulatorProcess, read_truth_log, serve_rig
 from server.session import mirror_scenario
 from sim_core.config import ShadowConfig, load_scenario
 from sim_core.twin import Twin
-from tests.conftest import ROOT
 from tests.server.riglink.test_serve_mirror import _get, wait_until
 
 pytestmark = pytest.mark.slow
@@ -46,16 +42,8 @@ def _ticks(where: dict) -> int:
 
 def _mirror_frames(emu_url: str, done, where: dict) -> tuple[list[dict], dict]:
     """Run `serve --rig` on the emulator until `done()`; its Frames and last state."""
-    port = free_port()
-    base = where["url"] = f"http://127.0.0.1:{port}"
-    cmd = [sys.executable, "-m", "server.cli", "serve", "--rig", emu_url]
-    cmd += ["--port", str(port), "--viser-port", "0"]
-    srv = subprocess.Popen(
-        cmd,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env=dict(os.environ, PYTHONPATH=str(ROOT)),
-    )
+    srv, base = serve_rig(emu_url)
+    where["url"] = base
     try:
         _, st = wait_until(lambda: (s := _get(base + "/api/state")) and s["frame"] and s, 120)
         assert st is not None, "serve --rig did not come up"
