@@ -29,6 +29,7 @@ from enum import StrEnum
 
 from sim_core.config import OperationConfig
 from sim_core.estimation import Estimate
+from sim_core.frames import control_to_inertial
 from sim_core.mechanics import DrillStringLimits, horizontal_displacement_m
 from sim_core.sensors import Measurement
 from sim_core.units import m_s_to_cm_min
@@ -256,8 +257,7 @@ class Supervisor:
         horizontal displacement → safety sequence; True if one tripped."""
         if self.drillstring is None:
             return False
-        x = est.x
-        h = horizontal_displacement_m((-x[2], x[1]))  # {I} north, east of the bit (frames)
+        h = horizontal_displacement_m(control_to_inertial(est.x[0:3]))
         check = self.drillstring.exceeded(m.wob_n, m.td_torque_nm, h)
         if check is None:
             return False

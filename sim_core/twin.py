@@ -151,7 +151,7 @@ class Twin:
     @property
     def done(self) -> bool:
         """Terminated or truncated."""
-        return self.supervisor.mode in END_MODES or self.t >= self.sc.max_sim_time_s
+        return self.terminated or self.truncated
 
     # ------------------------------------------------------------------ rig-floor actions
     def jam(self) -> None:
