@@ -582,12 +582,14 @@ class Scene:
                 color="green" if res.ok else "red",
             )
 
-        def control(register):
-            """Register a callback that runs only for a client allowed to control the rig.
+        def control(register, undo=None):
+            """Register a callback that runs only for a client allowed to control the rig; for
+            another, the refusal is reported and `undo()` (if given) puts the widget back.
 
             Server-side assignments (the session thread keeping the slider in step with the
-            speed) call the callbacks too, with no client: those are not user actions and are
-            ignored, so a callback never runs an action on the session thread."""
+            speed, the panel following a change made through REST) call the callbacks too,
+            with no client: those are not user actions and are ignored, so a callback never
+            runs an action on the session thread."""
 
             def deco(fn):
                 def guarded(event) -> None:
@@ -596,6 +598,8 @@ class Scene:
                         return
                     if not self.may_control(client.client_id):
                         report(event, "Refused", locked)
+                        if undo is not None:
+                            undo()
                         return
                     fn(event)
 
@@ -626,26 +630,18 @@ class Scene:
                     lambda f: None if f.result().ok else report(event, "Speed", f.result())
                 )
 
-        @self.c_cand.on_update
+        def show_wanted() -> None:
+            self.c_cand.value = self.candidates.wanted.show
+
+        def top_wanted() -> None:
+            self.s_cand.value = self.candidates.wanted.top
+
+        @control(self.c_cand.on_update, undo=show_wanted)
         def _(event) -> None:
-            client = getattr(event, "client", None)
-            if client is None:
-                return  # the panel following a change made through REST
-            if not self.may_control(client.client_id):
-                report(event, "Refused", locked)
-                self.c_cand.value = self.candidates.wanted.show
-                return
             self.candidates.want(show=bool(self.c_cand.value))
 
-        @self.s_cand.on_update
+        @control(self.s_cand.on_update, undo=top_wanted)
         def _(event) -> None:
-            client = getattr(event, "client", None)
-            if client is None:
-                return
-            if not self.may_control(client.client_id):
-                report(event, "Refused", locked)
-                self.s_cand.value = self.candidates.wanted.top
-                return
             self.candidates.want(top=int(self.s_cand.value))
 
         @control(self.b_bent.on_click)

@@ -115,3 +115,17 @@ def test_speed_with_the_scene_attached_never_freezes_the_session():
         assert stalls == 0
         assert c.get("/api/state").json()["status"]["speed"] == 57.38  # not the slider's 57
         c.close()
+
+
+def test_a_locked_tab_cannot_toggle_the_candidate_paths(scene_with):
+    """A refused toggle is reported and the checkbox goes back to what is shown."""
+    scene, _, _ = scene_with(AccessPolicy(TOKEN))
+    shown = scene.candidates.wanted.show
+    scene.c_cand.value = not shown  # the tab ticked it; the callbacks run with its client
+    notes = click(scene.c_cand, 7)
+    assert "refused" in notes[0][0]
+    assert scene.candidates.wanted.show == shown and scene.c_cand.value == shown
+    assert scene.unlock(7, TOKEN)
+    scene.c_cand.value = not shown
+    click(scene.c_cand, 7)
+    assert scene.candidates.wanted.show == (not shown)
