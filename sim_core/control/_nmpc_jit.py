@@ -17,7 +17,7 @@ from sim_core.control import _nmpc_rhs
 # numba's on-disk cache is keyed by this file alone: a regenerated right-hand side must change
 # this file too, or the cached machine code would keep the old model. A test checks the hash;
 # a mismatch makes the compiled path unavailable (the NMPC then takes the pure path).
-RHS_SHA256 = "af629b498cdd3bac"  # first 16 hex digits of sha256(_nmpc_rhs.py)
+RHS_SHA256 = "e8cb631bba5e637f"  # first 16 hex digits of sha256(_nmpc_rhs.py)
 
 
 def rhs_sha256() -> str:
@@ -36,19 +36,26 @@ NFU = len(_nmpc_rhs.FU_ROW)
 RHS = NX + NFX + NFU  # f, the nonzeros of ∂f/∂x and of ∂f/∂u
 FX_ROW, FX_COL = _nmpc_rhs.FX_ROW, _nmpc_rhs.FX_COL
 FU_ROW, FU_COL = _nmpc_rhs.FU_ROW, _nmpc_rhs.FU_COL
+# the state columns before the first one f depends on (the position) keep their unit column
+# in ∂x⁺/∂x0: the sensitivities carry the columns from M0 on only
+M0 = min(FX_COL)
 
-_jit = numba.njit(cache=True)
+_jit = numba.njit(cache=True, error_model="numpy")
 averaged_rhs = _jit(_nmpc_rhs.averaged_rhs)
+averaged_f = _jit(_nmpc_rhs.averaged_f)
 
 
 @_jit
 def _sens_rate(buf, z, dk):
-    """dk = ∂f/∂x·z + [0 | ∂f/∂u] for z (7, 10); buf: f and the Jacobians' nonzeros."""
-    dk[:, :] = 0.0
+    """dk = ∂f/∂x·z + [0 | ∂f/∂u] for z (7, 10), its columns from M0 on (the others are zero);
+    buf: f and the Jacobians' nonzeros."""
+    for i in range(NX):
+        for m in range(M0, NS):
+            dk[i, m] = 0.0
     for p in range(NFX):
         v = buf[NX + p]
         i, j = FX_ROW[p], FX_COL[p]
-        for m in range(NS):
+        for m in range(M0, NS):
             dk[i, m] += v * z[j, m]
     for p in range(NFU):
         dk[FU_ROW[p], NX + FU_COL[p]] += buf[NX + NFX + p]
@@ -66,53 +73,57 @@ def rk4_sens(x0, u, rop, h_step, substeps, theta, xn, z, work, dk, zs):
     for i in range(NX):
         z[i, i] = 1.0
     xs = np.empty(NX)
+    for i in range(NX):  # the columns before M0 of zs stay the unit columns of z
+        for m in range(M0):
+            zs[i, m] = z[i, m]
     for _ in range(substeps):
         averaged_rhs(x, u, rop, theta, work[0])
         _sens_rate(work[0], z, dk[0])
         for i in range(NX):
             xs[i] = x[i] + 0.5 * h * work[0, i]
-            for m in range(NS):
+            for m in range(M0, NS):
                 zs[i, m] = z[i, m] + 0.5 * h * dk[0, i, m]
         averaged_rhs(xs, u, rop, theta, work[1])
         _sens_rate(work[1], zs, dk[1])
         for i in range(NX):
             xs[i] = x[i] + 0.5 * h * work[1, i]
-            for m in range(NS):
+            for m in range(M0, NS):
                 zs[i, m] = z[i, m] + 0.5 * h * dk[1, i, m]
         averaged_rhs(xs, u, rop, theta, work[2])
         _sens_rate(work[2], zs, dk[2])
         for i in range(NX):
             xs[i] = x[i] + h * work[2, i]
-            for m in range(NS):
+            for m in range(M0, NS):
                 zs[i, m] = z[i, m] + h * dk[2, i, m]
         averaged_rhs(xs, u, rop, theta, work[3])
         _sens_rate(work[3], zs, dk[3])
         for i in range(NX):
             k1, k2, k3, k4 = work[0, i], work[1, i], work[2, i], work[3, i]
             x[i] = x[i] + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            for m in range(NS):
+            for m in range(M0, NS):
                 d1, d2, d3, d4 = dk[0, i, m], dk[1, i, m], dk[2, i, m], dk[3, i, m]
                 z[i, m] = z[i, m] + h / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
 
 
 @_jit
 def rk4(x0, u, rop, h_step, substeps, theta, xn, work):
-    """RK4 of the averaged model (x⁺ only, as `averaged_model.rk4_step`)."""
+    """RK4 of the averaged model (x⁺ only, as `averaged_model.rk4_step`; the right-hand side
+    without its Jacobians)."""
     h = h_step / substeps
     x = xn
     x[:] = x0
     xs = np.empty(NX)
     for _ in range(substeps):
-        averaged_rhs(x, u, rop, theta, work[0])
+        averaged_f(x, u, rop, theta, work[0])
         for i in range(NX):
             xs[i] = x[i] + 0.5 * h * work[0, i]
-        averaged_rhs(xs, u, rop, theta, work[1])
+        averaged_f(xs, u, rop, theta, work[1])
         for i in range(NX):
             xs[i] = x[i] + 0.5 * h * work[1, i]
-        averaged_rhs(xs, u, rop, theta, work[2])
+        averaged_f(xs, u, rop, theta, work[2])
         for i in range(NX):
             xs[i] = x[i] + h * work[2, i]
-        averaged_rhs(xs, u, rop, theta, work[3])
+        averaged_f(xs, u, rop, theta, work[3])
         for i in range(NX):
             k1, k2, k3, k4 = work[0, i], work[1, i], work[2, i], work[3, i]
             x[i] = x[i] + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
@@ -195,48 +206,54 @@ def _backward(a, rhs, n):
 @_jit
 def condense(
     w, n, c, a, b, g, r, jr, jr_colind, jr_row, w_band, reg, slack_reg,
-    hc, gc, ac_t, band0, tx, t0, grad, m_z, m_b, m_0,
+    hc, gc, ac_t, band0, tx, t0, grad, jr_z, r_t,
 ):  # fmt: skip
     """The condensed QP of `NMPC._build_condensed` from the shooting (a, b, g) and the residuals
     r with their Jacobian jr (CSC nonzeros, `jr_colind`, `jr_row`). Writes hc (nz, nz), gc (nz,),
     ac_t (nz, 2n: the band rows' matrix transposed), band0 (2n,), tx (nd, nz), t0 (nd,),
-    grad (nw,), m_z (nd, nz), m_b (nd, 2n), m_0 (nd,); returns f."""
+    grad (nw,) and, for `step_multiplier`, jr_z (nr, nz) = ∂r/∂dz and r_t (nr,); returns f.
+    Node k's state step depends on the moves 0…min(k, c−1) only (`_cols`), and hc is
+    symmetric: the loops skip what is zero or mirrored."""
     nd = NX * n
     nu_all = NU * c
     nz = nu_all + n
     nr = r.shape[0]
     nw = nd + nz
     # the state steps: tx_k = A_k·tx_{k−1} + B_k·E_k, t0_k = A_k·t0_{k−1} − g_k
-    tx[:, :] = 0.0
+    for i in range(nd):
+        for col in range(nz):
+            tx[i, col] = 0.0
     for k in range(n):
         j = min(k, c - 1)
+        ncol = _cols(k - 1, c) if k > 0 else 0
         for i in range(NX):
             s0 = -g[NX * k + i]
             if k > 0:
                 for q in range(NX):
-                    s0 += a[k, i, q] * t0[NX * (k - 1) + q]
-            t0[NX * k + i] = s0
-            if k > 0:
-                for q in range(NX):
                     v = a[k, i, q]
                     if v != 0.0:
-                        for col in range(nu_all):
+                        s0 += v * t0[NX * (k - 1) + q]
+                        for col in range(ncol):
                             tx[NX * k + i, col] += v * tx[NX * (k - 1) + q, col]
+            t0[NX * k + i] = s0
             for q in range(NU):
                 tx[NX * k + i, NU * j + q] += b[k, i, q]
     # the residuals' Jacobian over (dz): jr_z = jr_x·tx + jr_z0, r_t = jr_x·t0; ∇f = jrᵀ·r + ∇lin
-    jr_z = np.zeros((nr, nz))
-    r_t = np.zeros(nr)
+    for i in range(nr):
+        r_t[i] = 0.0
+        for q in range(nz):
+            jr_z[i, q] = 0.0
     for i in range(nw):
         grad[i] = 0.0
     for col in range(nw):
+        ncol = _cols(col // NX, c) if col < nd else 0
         for p in range(jr_colind[col], jr_colind[col + 1]):
             row = jr_row[p]
             v = jr[p]
             grad[col] += v * r[row]
             if col < nd:
                 r_t[row] += v * t0[col]
-                for q in range(nu_all):
+                for q in range(ncol):
                     jr_z[row, q] += v * tx[col, q]
             else:
                 jr_z[row, col - nd] += v
@@ -253,24 +270,30 @@ def condense(
         grad[isl + k] += w_band + slack_reg * s
     f = 0.5 * f + (w_band * ssum + 0.5 * slack_reg * ssq)
     # hc = jr_zᵀ·jr_z + reg·(txᵀ·tx + I) + slack, gc = jr_zᵀ·r_t + reg·txᵀ·t0 + txᵀ·∇f_x + ∇f_z
-    hc[:, :] = 0.0
-    ttx = np.zeros((nz, nz))
-    for i in range(nr):
-        for p in range(nz):
-            v = jr_z[i, p]
-            if v != 0.0:
-                for q in range(nz):
-                    hc[p, q] += v * jr_z[i, q]
-    for i in range(nd):
-        for p in range(nu_all):
-            v = tx[i, p]
-            if v != 0.0:
-                for q in range(nu_all):
-                    ttx[p, q] += v * tx[i, q]
     for p in range(nz):
         for q in range(nz):
-            hc[p, q] += reg * ttx[p, q]
+            hc[p, q] = 0.0
+    for i in range(nr):
+        end = 0  # past the row's last nonzero (the residuals hold no slacks: ≤ 3·c)
+        for p in range(nz):
+            if jr_z[i, p] != 0.0:
+                end = p + 1
+        for p in range(end):
+            v = jr_z[i, p]
+            if v != 0.0:
+                for q in range(p, end):
+                    hc[p, q] += v * jr_z[i, q]
+    for i in range(nd):
+        ncol = _cols(i // NX, c)
+        for p in range(ncol):
+            v = reg * tx[i, p]
+            if v != 0.0:
+                for q in range(p, ncol):
+                    hc[p, q] += v * tx[i, q]
+    for p in range(nz):
         hc[p, p] += reg + (slack_reg if p >= nu_all else 0.0)
+        for q in range(p + 1, nz):
+            hc[q, p] = hc[p, q]
     for p in range(nz):
         s = 0.0
         for i in range(nr):
@@ -292,28 +315,70 @@ def condense(
         ac_t[nu_all + k, n + k] -= 1.0
         band0[k] = g[nd + k] + t0[iw]
         band0[n + k] = g[nd + n + k] + t0[iw]
-    # the shooting multipliers: λ = m_z·dz + m_b·λ_band + m_0 (Lᵀ·λ = −(H·dw + ∇f + J_bᵀ·λ_b)_X)
+    return f
+
+
+@_jit
+def _cols(k, c):
+    """How many leading columns of tx node k's rows can be nonzero (its moves 0…min(k, c−1))."""
+    return NU * (min(k, c - 1) + 1)
+
+
+@_jit
+def qp_data(
+    w, x0, rop, hs, n, c, substeps, theta, r, jr, jr_colind, jr_row, w_band, reg, slack_reg,
+    lbg, ubg, lbw, ubw, g, a, b, hc, gc, ac_t, band0, tx, t0, grad, jr_z, r_t,
+    lba, uba, lbx, ubx,
+):  # fmt: skip
+    """One SQP iteration's QP at w in one call: `shooting`, `condense` and `qp_bounds` (lbg, ubg,
+    lbw, ubw the NLP's bounds, whole); returns f."""
+    shooting(w, x0, rop, hs, n, c, substeps, theta, g, a, b)
+    f = condense(
+        w, n, c, a, b, g, r, jr, jr_colind, jr_row, w_band, reg, slack_reg,
+        hc, gc, ac_t, band0, tx, t0, grad, jr_z, r_t,
+    )  # fmt: skip
+    nd = NX * n
+    qp_bounds(band0, lbg[nd:], ubg[nd:], w[nd:], lbw[nd:], ubw[nd:], lba, uba, lbx, ubx)
+    return f
+
+
+@_jit
+def step_multiplier(n, a, g, lbg, ubg, tx, t0, jr, jr_colind, jr_row, jr_z, r_t, grad, reg,
+                    dz, lam_band, dw, lam):  # fmt: skip
+    """After the QP: the full step dw = [tx·dz + t0, dz], the shooting constraints' multipliers
+    λ (nd,) from the states' stationarity, Lᵀ·λ = −(H·dw + ∇f + J_bandᵀ·λ_band)_X with
+    H·dw's state rows jr_xᵀ·(jr_z·dz + r_t) + reg·dw_x (the pure path's m_z·dz + m_b·λ_band +
+    m_0 as one vector), and returns (max(|λ|, |λ_band|), ∇f·dw, ‖violation of g‖₁)."""
+    nd, nz = tx.shape
+    nr = r_t.shape[0]
     for i in range(nd):
+        s = t0[i]
         for q in range(nz):
-            m_z[i, q] = reg * tx[i, q]
-        m_0[i] = reg * t0[i] + grad[i]
-        for q in range(2 * n):
-            m_b[i, q] = 0.0
+            s += tx[i, q] * dz[q]
+        dw[i] = s
+    for q in range(nz):
+        dw[nd + q] = dz[q]
+    v = r_t.copy()
+    for row in range(nr):
+        for q in range(nz):
+            v[row] += jr_z[row, q] * dz[q]
+    for i in range(nd):
+        lam[i] = reg * dw[i] + grad[i]
     for col in range(nd):
         for p in range(jr_colind[col], jr_colind[col + 1]):
-            row = jr_row[p]
-            v = jr[p]
-            m_0[col] += v * r_t[row]
-            for q in range(nz):
-                m_z[col, q] += v * jr_z[row, q]
+            lam[col] += jr[p] * v[jr_row[p]]
     for k in range(n):
-        m_b[NX * k + 6, k] = 1.0
-        m_b[NX * k + 6, n + k] = 1.0
-    _backward(a, m_z, n)
-    _backward(a, m_b, n)
-    m0 = m_0.reshape((nd, 1))
-    _backward(a, m0, n)
-    return f
+        lam[NX * k + 6] += lam_band[k] + lam_band[n + k]
+    _backward(a, lam.reshape((nd, 1)), n)
+    lam_max = 0.0
+    for i in range(nd):
+        lam_max = max(lam_max, abs(lam[i]))
+    for q in range(lam_band.shape[0]):
+        lam_max = max(lam_max, abs(lam_band[q]))
+    gdw = 0.0
+    for i in range(dw.shape[0]):
+        gdw += grad[i] * dw[i]
+    return lam_max, gdw, violation(g, lbg, ubg)
 
 
 @_jit
@@ -332,6 +397,13 @@ def merit(w, x0, rop, hs, n, c, substeps, theta, r, w_band, slack_reg, g):
         ssum += s
         ssq += s * s
     return 0.5 * f + (w_band * ssum + 0.5 * slack_reg * ssq)
+
+
+@_jit
+def merit_phi(w, x0, rop, hs, n, c, substeps, theta, r, w_band, slack_reg, g, lbg, ubg, mu):
+    """The ℓ1 merit f + μ·‖violation of g‖₁ at w (`merit`, `violation`)."""
+    f = merit(w, x0, rop, hs, n, c, substeps, theta, r, w_band, slack_reg, g)
+    return f + mu * violation(g, lbg, ubg)
 
 
 @_jit
@@ -359,26 +431,43 @@ def qp_bounds(band0, lbg_band, ubg_band, w_z, lbw_z, ubw_z, lba, uba, lbx, ubx):
 
 
 @_jit
-def recover(tx, t0, m_z, m_b, m_0, dz, lam_band, dw):
-    """The full step dw = [tx·dz + t0, dz] and the largest multiplier, max(|λ_dyn|, |λ_band|)
-    with λ_dyn = m_z·dz + m_b·λ_band + m_0."""
-    nd, nz = tx.shape
-    lam_max = 0.0
-    for i in range(nd):
-        s = t0[i]
-        lam = m_0[i]
-        for q in range(nz):
-            s += tx[i, q] * dz[q]
-            lam += m_z[i, q] * dz[q]
-        for q in range(lam_band.shape[0]):
-            lam += m_b[i, q] * lam_band[q]
-        dw[i] = s
-        lam_max = max(lam_max, abs(lam))
-    for q in range(nz):
-        dw[nd + q] = dz[q]
-    for q in range(lam_band.shape[0]):
-        lam_max = max(lam_max, abs(lam_band[q]))
-    return lam_max
+def shifted_guess(w_old, shift, n, c, phi0, rad, lbw, ubw, out):
+    """`NMPC._shifted_guess` into out, clipped to [lbw, ubw]: the states and slacks through the
+    (n, n) shift matrix, the moves one on (the last holding the tool face), whole turns of the
+    tool face out of the moves and out of the nodes after them, and the nodes moved by the whole
+    turns between the estimate's roll phi0 and w_old's (rad: the tool face one move of 1 RPM
+    turns)."""
+    iu = NX * n
+    isl = iu + NU * c
+    two_pi = 2.0 * np.pi
+    for k in range(n):
+        for i in range(NX):
+            v = 0.0
+            for j in range(n):
+                v += shift[k, j] * w_old[NX * j + i]
+            out[NX * k + i] = v
+        v = 0.0
+        for j in range(n):
+            v += shift[k, j] * w_old[isl + j]
+        out[isl + k] = v
+    turns = np.empty(c)
+    cum = 0.0
+    for j in range(c):
+        src = iu + NU * min(j + 1, c - 1)
+        for q in range(NU):
+            out[iu + NU * j + q] = w_old[src + q]
+        if j == c - 1:
+            out[iu + NU * j] = 0.0
+        t = np.round(out[iu + NU * j] * (rad / two_pi))
+        out[iu + NU * j] -= t * (two_pi / rad)
+        cum += t
+        turns[j] = cum
+    whole = two_pi * np.round((phi0 - w_old[3]) / two_pi)
+    for k in range(n):
+        out[NX * k + 3] -= two_pi * turns[min(k, c - 1)]
+        out[NX * k + 3] += whole
+    for i in range(out.shape[0]):
+        out[i] = min(max(out[i], lbw[i]), ubw[i])
 
 
 @_jit

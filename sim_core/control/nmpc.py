@@ -279,9 +279,10 @@ class NMPC(PredictiveController):
         }
         names = ["w", "p", "theta"]
         res = ca.Function("nmpc_residuals", [w, P, th], [r, Jr], names, ["r", "jr"])
-        self.sqp_data = CompiledSQPData(kern, res, layout)
+        bounds = (self.lbw, self.ubw, self.lbg, self.ubg)
+        self.sqp_data = CompiledSQPData(kern, res, layout, bounds)
         self.merit_data = CompiledMerit(
-            kern, ca.Function("nmpc_r", [w, P, th], [r], names, ["r"]), layout
+            kern, ca.Function("nmpc_r", [w, P, th], [r], names, ["r"]), layout, bounds
         )
         self._views = self.sqp_data.views
         self.kernel = "numba"
@@ -324,9 +325,18 @@ class NMPC(PredictiveController):
         self.w = None
 
     def _initial_guess(self, data: StepData) -> np.ndarray:
+        """The SQP's start within the bounds: the last solution shifted (`_shifted_guess`; on
+        the compiled path its kernel), or the moves held from the estimate."""
         n, c = self.n, self.c
+        if self.w is not None and self.kernel == "numba":
+            w = np.empty(self.nw)
+            rad = RPM_TO_RAD_S * self.cfg.ts_s
+            self._kern.shifted_guess(
+                self.w, self._shift, n, c, float(data.x0[3]), rad, self.lbw, self.ubw, w
+            )
+            return w
         if self.w is not None:
-            return self._shifted_guess(float(data.x0[3]))
+            return np.clip(self._shifted_guess(float(data.x0[3])), self.lbw, self.ubw)
         u = np.clip(data.u_prev, self.lo, self.hi)
         u = np.array([0.0, u[1], u[2]])
         X = []
@@ -334,7 +344,8 @@ class NMPC(PredictiveController):
         for h in step_lengths(self.cfg):
             x = np.array(rk4_step(x, u, self.params, data.rop, h, self.cfg.substeps), dtype=float)
             X.append(x)
-        return np.concatenate([np.ravel(X), np.tile(u, c), np.zeros(n)])
+        w = np.concatenate([np.ravel(X), np.tile(u, c), np.zeros(n)])
+        return np.clip(w, self.lbw, self.ubw)
 
     def _shifted_guess(self, phi0: float) -> np.ndarray:
         """The last solution one sample time on, for the solve at tool face phi0 (rad): its
@@ -363,19 +374,7 @@ class NMPC(PredictiveController):
         search on the ℓ1 merit f + μ·‖constraint violation‖₁ (μ above the largest multiplier),
         until the predicted decrease is below `_TOL_DEC` with the constraints met, or
         `max_iter`."""
-        th = param_vector(self.params)
-        md = self.merit_data
-        self.sqp_data.arg("p")[:] = p
-        self.sqp_data.arg("theta")[:] = th
-        md.arg("p")[:] = p
-        md.arg("theta")[:] = th
-        if self.kernel == "numba":
-            qp_step, violation = self._qp_step_compiled, self._kern.violation
-        elif self.cfg.nmpc_qp == "sparse":
-            qp_step, violation = self._qp_step_sparse, _violation
-        else:
-            qp_step, violation = self._qp_step_condensed, _violation
-        lbg, ubg = self.lbg, self.ubg
+        qp_step, merit = self._prepare(p)
         mu = 0.0
         status, iters = "max_iter", 0
         for it in range(self.cfg.max_iter):
@@ -383,10 +382,9 @@ class NMPC(PredictiveController):
             iters = it + 1
             if isinstance(step, str):
                 return SolveResult(False, np.zeros(NU), f"qp:{step}", iters)
-            dw, grad, gv, f0, lam_max = step
-            viol0 = violation(gv, lbg, ubg)
+            dw, gdw, viol0, f0, lam_max = step
             mu = max(mu, 1.1 * lam_max)
-            dec = float(grad @ dw) - mu * viol0  # directional derivative of the merit
+            dec = gdw - mu * viol0  # directional derivative of the merit
             if -dec <= _TOL_DEC * (1.0 + abs(f0)) and viol0 <= _TOL_VIOL:
                 status = "solved"
                 break
@@ -394,14 +392,33 @@ class NMPC(PredictiveController):
             alpha = 1.0
             while True:
                 wt = w + alpha * dw
-                md.arg("w")[:] = wt
-                ft, gt = md()
-                phit = float(ft[0]) + mu * violation(gt, lbg, ubg)
-                if phit <= phi0 + 1e-4 * alpha * dec or alpha < _ALPHA_MIN:
+                if merit(wt, mu) <= phi0 + 1e-4 * alpha * dec or alpha < _ALPHA_MIN:
                     break
                 alpha *= 0.5
             w = wt
         return w, status, iters
+
+    def _prepare(self, p: np.ndarray):
+        """Set the solve's parameters p (`StepData.vector`) and the model's; returns the path's
+        QP step, w → (dw, ∇f·dw, ‖violation of g‖₁, f, max |λ|) or the failed QP's status,
+        and its merit, (w, μ) → f + μ·‖violation of g‖₁, both at w."""
+        th = param_vector(self.params)
+        if self.kernel == "numba":
+            self.sqp_data.set_params(p, th)
+            self.merit_data.set_params(p, th)
+            return self._qp_step_compiled, self.merit_data.phi
+        for buf in (self.sqp_data, self.merit_data):
+            buf.arg("p")[:] = p
+            buf.arg("theta")[:] = th
+        sparse = self.cfg.nmpc_qp == "sparse"
+        return (self._qp_step_sparse if sparse else self._qp_step_condensed), self._merit
+
+    def _merit(self, w: np.ndarray, mu: float) -> float:
+        """The ℓ1 merit f(w) + μ·‖constraint violation at w‖₁ (the pure path)."""
+        md = self.merit_data
+        md.arg("w")[:] = w
+        ft, gt = md()
+        return float(ft[0]) + mu * _violation(gt, self.lbg, self.ubg)
 
     def _solve_qp(self) -> dict:
         """Solve the QP warm-started from the last one's active set (retry from an empty one);
@@ -419,7 +436,8 @@ class NMPC(PredictiveController):
         return st
 
     def _qp_step_sparse(self, w: np.ndarray):
-        """(dw, ∇f, g, f, max |λ_g|) of the sparse multiple-shooting QP at w, or its status."""
+        """(dw, ∇f·dw, ‖violation of g‖₁, f, max |λ_g|) of the sparse multiple-shooting QP at
+        w, or its status."""
         sd, qp = self.sqp_data, self.qp
         sd.arg("w")[:] = w
         h, grad, gv, a, fv = sd()
@@ -434,10 +452,13 @@ class NMPC(PredictiveController):
         if not st.get("success", False):
             return str(st.get("return_status", ""))
         lam = qp.out("lam_a")
-        return qp.out("x").copy(), grad, gv, float(fv[0]), float(np.max(np.abs(lam), initial=0.0))
+        dw = qp.out("x").copy()
+        lam_max = float(np.max(np.abs(lam), initial=0.0))
+        return dw, float(grad @ dw), _violation(gv, self.lbg, self.ubg), float(fv[0]), lam_max
 
     def _qp_step_condensed(self, w: np.ndarray):
-        """(dw, ∇f, g, f, max |λ_g|) of the condensed QP at w (see `_build_condensed`)."""
+        """(dw, ∇f·dw, ‖violation of g‖₁, f, max |λ_g|) of the condensed QP at w (see
+        `_build_condensed`), or its status."""
         sd, qp, nd, iu = self.sqp_data, self.qp, self.n_dyn, self.iu
         sd.arg("w")[:] = w
         hc, gc, ac, band0, _, t0, grad, gv, fv, _, _, m0 = sd()
@@ -457,32 +478,22 @@ class NMPC(PredictiveController):
         dw = np.concatenate([v["tx"].dot(dz) + t0, dz])
         lam_dyn = v["m_z"].dot(dz) + v["m_b"].dot(lam_band) + m0
         lam_max = max(float(np.max(np.abs(lam_dyn))), float(np.max(np.abs(lam_band))))
-        return dw, grad, gv, float(fv[0]), lam_max
+        return dw, float(grad @ dw), _violation(gv, self.lbg, self.ubg), float(fv[0]), lam_max
 
     def _qp_step_compiled(self, w: np.ndarray):
         """`_qp_step_condensed` through the compiled kernels: the QP's data written into the
-        QP's inputs, the step and the multipliers recovered in one kernel call."""
-        sd, qp, nd, iu, kern = self.sqp_data, self.qp, self.n_dyn, self.iu, self._kern
-        sd.arg("w")[:] = w
-        outs = sd()
-        v = self._views
-        kern.qp_bounds(
-            outs[3], self.lbg[nd:], self.ubg[nd:], w[iu:], self.lbw[iu:], self.ubw[iu:],
-            qp.arg("lba"), qp.arg("uba"), qp.arg("lbx"), qp.arg("ubx"),
-        )  # fmt: skip
+        QP's inputs in one kernel call, the step and the multipliers in another."""
+        f0 = self.sqp_data.qp_data(w)
         st = self._solve_qp()
         if not st.get("success", False):
             return str(st.get("return_status", ""))
-        dw = self._dw
-        lam_max = kern.recover(
-            v["tx"], outs[5], v["m_z"], v["m_b"], outs[11], qp.out("x"), qp.out("lam_a"), dw
-        )
-        return dw.copy(), outs[6], outs[7], float(outs[8][0]), lam_max
+        qp, dw = self.qp, self._dw
+        lam_max, gdw, viol0 = self.sqp_data.step(qp.out("x"), qp.out("lam_a"), dw)
+        return dw, gdw, viol0, f0, lam_max
 
     def _solve(self, data: StepData) -> SolveResult:
         p = data.vector()
         w = self._initial_guess(data)
-        w = np.clip(w, self.lbw, self.ubw)
         if self.cfg.nlp_solver == "ipopt":
             args = {
                 "x0": w,

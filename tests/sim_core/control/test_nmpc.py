@@ -89,15 +89,10 @@ def _params(bent=None):
 
 def _first_step(c, data):
     """The first SQP iteration's step and largest multiplier from the cold initial guess."""
-    import numpy as np
-
-    from sim_core.kernels import param_vector
-
-    w = np.clip(c._initial_guess(data), c.lbw, c.ubw)
-    c.sqp_data.arg("p")[:] = data.vector()
-    c.sqp_data.arg("theta")[:] = param_vector(c.params)
-    step = c._qp_step_sparse(w) if c.cfg.nmpc_qp == "sparse" else c._qp_step_condensed(w)
-    return step[0], step[4]
+    w = c._initial_guess(data)
+    qp_step, _ = c._prepare(data.vector())
+    step = qp_step(w)
+    return step[0].copy(), step[4]
 
 
 @pytest.mark.parametrize("solver", ["daqp", "qpoases", "qrqp"])

@@ -39,6 +39,12 @@ def _pure(store, monkeypatch, **mpc):
         return _nmpc(store, **mpc)
 
 
+def _both(monkeypatch):
+    """The NMPC on the compiled and on the pure path (built alike) and a solve's data."""
+    pure = _pure(_params(), monkeypatch)
+    return _nmpc(_params()), pure, _step_data(pure)
+
+
 def _random_states(rng, k):
     scale = [0.3, 0.05, 0.05, 3.0, 0.5, 0.5, 10.0]
     return rng.normal(size=(k, 7)) * scale + [0, 0, 0, 0, 0, 0, 30]
@@ -101,8 +107,8 @@ def test_compiled_sqp_data_is_the_pure_functions(jit, monkeypatch, bent):
                 buf.arg("theta")[:] = param_vector(c.params)
             outs[c.kernel] = (c.sqp_data(), c.merit_data())
         (sf, mf), (sp, mp) = outs["numba"], outs["casadi"]
-        names = pure.sqp_data.fn.name_out()
-        for name, a, b in zip(names, sf, sp, strict=True):
+        names = pure.sqp_data.fn.name_out()[: len(sf)]  # (its m_z, m_b, m_0: see below)
+        for name, a, b in zip(names, sf, sp[: len(sf)], strict=True):
             a = np.asarray(a).ravel(order="F")  # the (nd, ·) views as column-major nonzeros
             scale = max(1.0, float(np.max(np.abs(b))))
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale, err_msg=name)
@@ -110,11 +116,41 @@ def test_compiled_sqp_data_is_the_pure_functions(jit, monkeypatch, bent):
         np.testing.assert_allclose(mf[1], mp[1], rtol=0, atol=1e-12)
 
 
+def test_compiled_qp_step_is_the_pure_paths(jit, monkeypatch):
+    """An SQP iteration's step on both paths: dw, ∇f·dw, the violation, f and the largest
+    multiplier (the compiled path's from one backward solve after the QP, the pure path's from
+    its m_z, m_b, m_0)."""
+    fast, pure, data = _both(monkeypatch)
+    rng = np.random.default_rng(8)
+    w0 = pure._initial_guess(data)
+    for trial in range(5):
+        w = w0 + (0.0 if trial == 0 else 1e-3) * rng.normal(size=w0.size) * np.abs(w0 + 1e-3)
+        w = np.clip(w, pure.lbw, pure.ubw)
+        sf, sp = (c._prepare(data.vector())[0](w) for c in (fast, pure))
+        scale = float(np.max(np.abs(sp[0])))
+        np.testing.assert_allclose(sf[0], sp[0], rtol=0, atol=1e-9 * scale)
+        assert sf[3] == pytest.approx(sp[3], rel=1e-12)
+        assert sf[1] == pytest.approx(sp[1], rel=1e-8, abs=1e-12)
+        assert sf[2] == pytest.approx(sp[2], rel=1e-9, abs=1e-12)
+        assert sf[4] == pytest.approx(sp[4], rel=1e-8) and sp[4] > 0.0
+
+
+def test_compiled_shifted_guess_is_the_pure_paths(jit, monkeypatch):
+    fast, pure, data = _both(monkeypatch)
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        w = rng.normal(size=pure.nw) * 0.5
+        w[pure.iu : pure.iu + 3 * pure.c : 3] = rng.normal(size=pure.c) * 90.0  # ω_td, RPM
+        for c in (fast, pure):
+            c.w = w
+        data.x0[3] = rng.normal() * 20.0  # the roll some turns away
+        want = pure._initial_guess(data)
+        np.testing.assert_allclose(fast._initial_guess(data), want, rtol=0, atol=1e-12)
+
+
 def test_compiled_solves_are_the_pure_paths(jit, monkeypatch):
     """A sequence of warm-started solves: each move agrees to 1e-9 of its bound."""
-    fast = _nmpc(_params())
-    pure = _pure(_params(), monkeypatch)
-    data = _step_data(pure)
+    fast, pure, data = _both(monkeypatch)
     rng = np.random.default_rng(7)
     for _ in range(15):
         res = [c._solve(data) for c in (fast, pure)]
@@ -179,10 +215,9 @@ def test_qp_certificate_accepts_the_solvers_optimum_and_nothing_else(jit):
     or one on an inactive bound does not."""
     c = _nmpc(_params())
     data = _step_data(c)
-    w = np.clip(c._initial_guess(data), c.lbw, c.ubw)
-    c.sqp_data.arg("p")[:] = data.vector()
-    c.sqp_data.arg("theta")[:] = param_vector(c.params)
-    assert not isinstance(c._qp_step_compiled(w), str)
+    w = c._initial_guess(data)
+    qp_step, _ = c._prepare(data.vector())
+    assert not isinstance(qp_step(w), str)
     assert c._certify()
     qp = c.qp
     lam_a, lam_x = qp.out("lam_a"), qp.out("lam_x")
