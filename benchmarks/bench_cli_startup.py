@@ -90,6 +90,8 @@ _PIECES = """
 import json, sys, time
 from pathlib import Path
 from server.outputs import run_files
+from server.outputs.timeseries import table_of_columns
+from sim_core.telemetry import flatten_columns
 from server.outputs.end_of_well import write_report
 from server.outputs.plots import write_plots
 from server.outputs.survey_files import write_survey
@@ -105,8 +107,9 @@ def piece(name, fn):
     v = fn()
     got[name] = time.process_time() - t
     return v
-rows = piece("the Frames flattened (telemetry.flatten)", lambda: result.rows)
-piece("timeseries.csv from the rows (csv module)", lambda: run_files.write_timeseries_csv(rows, out / "t.csv"))
+piece("polars imported", lambda: __import__("polars"))
+cols = piece("the Frames as columns (flatten_columns)", lambda: flatten_columns(result.frames))
+piece("timeseries.csv from them (polars)", lambda: table_of_columns(cols, len(result.frames)).write_csv(out / "t.csv", line_terminator="\r\n"))
 piece("summary.json, scenario.json", lambda: (run_files.dump_json(result.summary, out / "s.json"), sc.model_dump_json(indent=2)))
 piece("matplotlib imported", lambda: __import__("matplotlib.figure"))
 piece("path.png, drilling.png", lambda: write_plots(result, out))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -383,3 +384,152 @@ def frame_columns(rows: list[dict]) -> list[str]:
             if k not in seen:
                 seen[k] = None
     return list(seen)
+
+
+# ----------------------------------------------------------------------------- the same, by columns
+@dataclass(slots=True)
+class Column:
+    """One column of the records' flat rows: where it is present and its values there."""
+
+    rows: np.ndarray  # indices of the rows that have it, increasing
+    values: list  # the value `flatten` gives in each of those rows
+    types: frozenset[type]  # the types of `values`
+
+
+class _Columns:
+    """Column pieces as the flattening makes them: a piece is (rows, values, types)."""
+
+    def __init__(self) -> None:
+        self.pieces: dict[str, list[tuple[int, np.ndarray, list, frozenset]]] = {}
+        self._seq = 0
+
+    def add(self, key: str, rows: np.ndarray, values: list, types: frozenset | None = None) -> None:
+        if types is None:
+            types = frozenset(map(type, values))
+        self.pieces.setdefault(key, []).append((self._seq, rows, values, types))
+        self._seq += 1
+
+    def columns(self) -> dict[str, Column]:
+        """The columns in the order of `frame_columns` over the rows: by the first row that has
+        a column, then by the order within that row (the order the pieces were made in)."""
+        first = {k: min((int(p[1][0]), p[0]) for p in ps) for k, ps in self.pieces.items()}
+        return {k: _joined(self.pieces[k]) for k in sorted(first, key=first.__getitem__)}
+
+
+def _joined(pieces: list) -> Column:
+    if len(pieces) == 1:
+        _, rows, values, types = pieces[0]
+        return Column(rows, values, types)
+    # a name made twice (a list of values of different types): a row's last value wins, as in
+    # a row's dict
+    by_row: dict[int, Any] = {}
+    for _, rows, values, _ in pieces:
+        by_row.update(zip(rows.tolist(), values, strict=True))
+    rows = sorted(by_row)
+    values = [by_row[r] for r in rows]
+    return Column(np.array(rows, dtype=np.intp), values, frozenset(map(type, values)))
+
+
+def _by_type(values: list) -> list[tuple[type, list[int] | None]]:
+    """The types of `values` in the order they first appear, each with the positions of its
+    values (None: every value is of that one type)."""
+    if len(set(map(type, values))) == 1:
+        return [(type(values[0]), None)]
+    pos: dict[type, list[int]] = {}
+    for k, v in enumerate(values):
+        pos.setdefault(type(v), []).append(k)
+    return list(pos.items())
+
+
+def _subset(rows: np.ndarray, values: list, pos: list[int] | None) -> tuple[np.ndarray, list]:
+    """The rows and values at the positions `pos` (None: all)."""
+    return (rows, values) if pos is None else (rows[pos], [values[k] for k in pos])
+
+
+def _cols_record(out: _Columns, prefix: str, rows: np.ndarray, records: list) -> None:
+    for name, key, parts in _plan(type(records[0]), prefix):
+        _cols_into(out, key, rows, list(map(attrgetter(name), records)), parts)
+
+
+def _cols_into(
+    out: _Columns, prefix: str, rows: np.ndarray, values: list, parts: tuple[str, ...] | None
+) -> None:
+    for t, pos in _by_type(values):
+        how = _HOW.get(t)
+        if how is None:
+            how = _how(t)
+        _COLUMN_HOW[how](out, prefix, *_subset(rows, values, pos), parts, t)
+
+
+def _cols_keep(out, prefix, rows, values, parts, t) -> None:
+    out.add(prefix, rows, values, frozenset((t,)))
+
+
+def _cols_none(out, prefix, rows, values, parts, t) -> None:
+    out.add(prefix, rows, [math.nan] * len(values), frozenset((float,)))
+
+
+def _cols_bool(out, prefix, rows, values, parts, t) -> None:
+    out.add(prefix, rows, [int(v) for v in values], frozenset((int,)))
+
+
+def _cols_sequence(out, prefix, rows, values, parts, t) -> None:
+    lengths = [len(v) for v in values]
+    for n in dict.fromkeys(lengths):
+        pos = (
+            None
+            if lengths.count(n) == len(lengths)
+            else [k for k, m in enumerate(lengths) if m == n]
+        )
+        sub_rows, sub = _subset(rows, values, pos)
+        for j, name in enumerate(_names(prefix, parts, n)):
+            out.add(name, sub_rows, [v[j] for v in sub])
+
+
+def _cols_ndarray(out, prefix, rows, values, parts, t) -> None:
+    try:  # (rows, n) when every array is 1-D of one length (and of one dtype: no upcast)
+        table = np.array(values) if len(set(map(attrgetter("dtype"), values))) == 1 else None
+    except ValueError:  # arrays of different shapes
+        table = None
+    if table is not None and table.ndim == 2:
+        for j, name in enumerate(_names(prefix, parts, table.shape[1])):
+            col = table[:, j].tolist()  # a row's `.tolist()` part
+            out.add(name, rows, col, frozenset((type(col[0]),)))
+        return
+    for k, v in enumerate(values):  # arrays not 1-D or of different lengths: one by one
+        _cols_sequence(out, prefix, rows[k : k + 1], [v.tolist() if v.ndim == 1 else v], parts, t)
+
+
+def _cols_list(out, prefix, rows, values, parts, t) -> None:
+    lengths = [len(v) for v in values]
+    shortest = min(lengths)
+    for k in range(max(lengths)):
+        pos = None if k < shortest else [i for i, n in enumerate(lengths) if n > k]
+        sub_rows, sub = _subset(rows, values, pos)
+        _cols_into(out, f"{prefix}_{k + 1}", sub_rows, [v[k] for v in sub], None)
+
+
+def _cols_records(out, prefix, rows, values, parts, t) -> None:
+    _cols_record(out, prefix, rows, values)
+
+
+#: the columnar form of each rule of `_how`
+_COLUMN_HOW = {
+    _keep: _cols_keep,
+    _none: _cols_none,
+    _bool: _cols_bool,
+    _sequence: _cols_sequence,
+    _ndarray: _cols_ndarray,
+    _list: _cols_list,
+    _record: _cols_records,
+}
+
+
+def flatten_columns(records: list) -> dict[str, Column]:
+    """The records' rows of `flatten` as columns, by the same rule: `frame_columns` of the
+    rows, in that order, each with the rows that have it and their values (the same values,
+    of the same types). One pass per field over all records rather than a dict per record."""
+    out = _Columns()
+    if records:
+        _cols_record(out, "", np.arange(len(records), dtype=np.intp), list(records))
+    return out.columns()

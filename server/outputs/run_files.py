@@ -2,17 +2,17 @@
 (timeseries.csv), scenario.json, the PNG plots, the definitive survey (survey.csv) and the
 end-of-well report (report.html).
 
-The time series (the largest file: every Frame field, one row a tick) and the rest (plots and
-report) do not depend on each other; `write_outputs(..., concurrent=True)` writes the time series
-in a forked child process while this one draws, where a second CPU is there, the platform forks
-safely (not macOS) and only one thread runs (the command line), and one after the other
-otherwise. The files are the same either way.
+The time series (the largest file: every Frame field, one row a tick, `timeseries`) and the rest
+(plots and report) do not depend on each other; `write_outputs(..., concurrent=True)` writes the
+time series in a forked child process while this one draws, where a second CPU is there, the
+platform forks safely (not macOS) and only one thread runs (the command line; polars, which
+writes the time series, not yet loaded here: its threads would not be in the child), and one
+after the other otherwise. The files are the same either way.
 """
 
 from __future__ import annotations
 
 import contextlib
-import csv
 import json
 import multiprocessing
 import os
@@ -26,9 +26,9 @@ import numpy as np
 from server.outputs.end_of_well import write_report
 from server.outputs.plots import write_plots
 from server.outputs.survey_files import write_survey
+from server.outputs.timeseries import write_timeseries_csv
 from sim_core.config import Scenario
 from sim_core.record import RunResult
-from sim_core.telemetry import frame_columns
 
 
 def _json_default(o):
@@ -44,19 +44,6 @@ def dump_json(obj, path: Path) -> None:
     path.write_text(json.dumps(obj, indent=2, default=_json_default))
 
 
-def write_timeseries_csv(rows: list[dict], path: Path) -> None:
-    """Every Frame field, one row per tick (flattened by `telemetry.flatten`; the columns are
-    the union over the rows: event and guidance columns are empty where a tick has none)."""
-    if not rows:
-        path.write_text("")
-        return
-    fields = frame_columns(rows)
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(fields)
-        w.writerows([r.get(k, "") for k in fields] for r in rows)
-
-
 def usable_cpus() -> int:
     """CPUs this process may run on."""
     if hasattr(os, "sched_getaffinity"):
@@ -67,12 +54,14 @@ def usable_cpus() -> int:
 def _forking() -> bool:
     """A child is worth forking and safe here: a second CPU to run it on, a platform that forks
     (not macOS, where a forked child of a process that loaded the system's frameworks may
-    crash) and no other Python thread running."""
+    crash), no other Python thread running and polars not loaded (its thread pool would be
+    missing in the child, which could then wait on it forever)."""
     return (
         usable_cpus() > 1
         and sys.platform != "darwin"
         and "fork" in multiprocessing.get_all_start_methods()
         and threading.active_count() == 1
+        and "polars" not in sys.modules
     )
 
 
@@ -130,7 +119,7 @@ def write_outputs(
     module's note)."""
     out.mkdir(parents=True, exist_ok=True)
     timeseries = out / "timeseries.csv"
-    wait = start_writing(lambda: write_timeseries_csv(result.rows, timeseries), concurrent)
+    wait = start_writing(lambda: write_timeseries_csv(result.frames, timeseries), concurrent)
     try:
         files = _write_the_rest(result, out, plots, scenario)
     except BaseException:

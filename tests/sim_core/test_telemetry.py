@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from sim_core.telemetry import Frame, TruthRecord, flatten, frame_columns
+from sim_core.telemetry import Frame, TruthRecord, flatten, flatten_columns, frame_columns
 from tests.golden.record import ROOT
 
 
@@ -110,3 +110,40 @@ def test_flatten_keeps_the_plain_rule_on_every_frame_of_a_run():
         kinds.update(type(v) for v in row.values())
     # the run exercises every kind of value a row holds
     assert {float, int, str, np.float64} <= kinds
+
+
+def _by_rows(rows: list[dict]) -> dict[str, tuple[list[int], list]]:
+    """The rows as columns: per column, the rows that have it and their values."""
+    out: dict[str, tuple[list[int], list]] = {k: ([], []) for k in frame_columns(rows)}
+    for i, r in enumerate(rows):
+        for k, v in r.items():
+            out[k][0].append(i)
+            out[k][1].append(v)
+    return out
+
+
+def _assert_columns_are_the_rows(records: list) -> None:
+    cols = flatten_columns(records)
+    want = _by_rows([flatten(r) for r in records])
+    assert list(cols) == list(want)  # the same columns in the same order
+    for k, (rows, values) in want.items():
+        c = cols[k]
+        assert c.rows.tolist() == rows, k
+        assert len(c.values) == len(values) and all(map(_same, c.values, values)), k
+        assert c.types == {type(v) for v in values}, k
+
+
+def test_the_columns_are_the_rows_of_every_frame_of_a_run():
+    result, _ = _surveyed_rows()
+    frames = result.frames
+    _assert_columns_are_the_rows(frames)
+    # and of a part of it whose first frames have no truth, guidance of other lengths, a
+    # bool where a float was, a list of values of two types and arrays of two lengths: the
+    # columns that only later frames have come after the first frame's, as in the rows
+    odd = [
+        dataclasses.replace(frames[0], truth=None, guidance=[], phi_ref=True, est_bias=np.zeros(3)),
+        dataclasses.replace(frames[1], transitions=[1.5, frames[1].guidance[0]]),
+        *frames[2:400],
+    ]
+    _assert_columns_are_the_rows(odd)
+    assert flatten_columns([]) == {}

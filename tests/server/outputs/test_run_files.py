@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import ast
 import csv
-import io
 import json
 import multiprocessing
 import os
+import pickle
+import subprocess
+import sys
 import threading
 
 import pytest
@@ -14,7 +17,7 @@ import pytest
 from server.outputs import run_files
 from server.outputs.run_files import write_outputs, write_timeseries_csv
 from sim_core.telemetry import frame_columns
-from tests.conftest import surveyed_run
+from tests.conftest import ROOT, surveyed_run
 
 
 def test_write_outputs_writes_the_deliverables(tmp_path):
@@ -65,43 +68,76 @@ def test_summary_json_says_which_nmpc_path_ran(tmp_path, monkeypatch, jit, kerne
     assert json.loads((tmp_path / "summary.json").read_text())["controller_kernel"] == kernel
 
 
-def _plain_timeseries_csv(rows: list[dict]) -> bytes:
-    """timeseries.csv as the csv module writes it from the rows, cell by cell."""
-    buf = io.StringIO(newline="")
-    w = csv.writer(buf)
-    cols = frame_columns(rows)
-    w.writerow(cols)
-    for r in rows:
-        w.writerow([r.get(k, "") for k in cols])
-    return buf.getvalue().encode()
-
-
 def _files(d) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
 
 
-def test_the_time_series_is_the_csv_of_the_rows(tmp_path):
-    r = surveyed_run()
-    write_timeseries_csv(r.rows, tmp_path / "t.csv")
-    assert (tmp_path / "t.csv").read_bytes() == _plain_timeseries_csv(r.rows)
+def _forks_here() -> bool:
+    """This platform forks the time series' child in a fresh interpreter."""
+    return (
+        run_files.usable_cpus() > 1
+        and sys.platform != "darwin"
+        and "fork" in multiprocessing.get_all_start_methods()
+    )
 
 
-def test_concurrent_writing_gives_the_same_files_from_a_child(tmp_path, monkeypatch):
+#: in a fresh interpreter (polars not loaded, so it may fork): the pickled run's files written
+#: with the time series in a child (`concurrent`); prints whether it forked, this process's id
+#: and the files listed (or the exception raised), and notes the time series' writer's id
+_CONCURRENT = """
+import os, pickle, sys
+from pathlib import Path
+from server.outputs import run_files
+result = pickle.loads(Path(sys.argv[1]).read_bytes())
+writer = run_files.write_timeseries_csv
+def noting_the_process(frames, path):
+    Path(sys.argv[3]).write_text(str(os.getpid()))
+    writer(frames, path)
+run_files.write_timeseries_csv = noting_the_process
+forks = run_files._forking()
+try:
+    listed = run_files.write_outputs(
+        result, Path(sys.argv[2]), plots=sys.argv[4] == "1", scenario=result.scenario, concurrent=True
+    )
+    print(forks, os.getpid(), [p.name for p in listed])
+except Exception as exc:
+    print(forks, os.getpid(), repr(type(exc).__name__))
+"""
+
+
+def _concurrent(tmp_path, r, out, plots: bool) -> tuple[bool, bool, object]:
+    """write_outputs(r, out, concurrent=True) in a fresh interpreter → (forked, time series
+    written by another process, the files' names or the name of the exception raised)."""
+    (tmp_path / "run.pickle").write_bytes(pickle.dumps(r))
+    pid_file = tmp_path / "writer.pid"
+    got = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            _CONCURRENT,
+            tmp_path / "run.pickle",
+            out,
+            pid_file,
+            str(int(plots)),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=ROOT,
+    )
+    forks, pid, outcome = got.stdout.split(maxsplit=2)
+    elsewhere = pid_file.exists() and pid_file.read_text() != pid
+    return forks == "True", elsewhere, ast.literal_eval(outcome)
+
+
+def test_concurrent_writing_gives_the_same_files_from_a_child(tmp_path):
     r = surveyed_run()
     one, two = tmp_path / "one", tmp_path / "two"
     listed_one = write_outputs(r, one, plots=True, scenario=r.scenario)
-    writer = run_files.write_timeseries_csv
-
-    def noting_the_process(rows, path):  # which process wrote the time series
-        (tmp_path / "writer.pid").write_text(str(os.getpid()))
-        writer(rows, path)
-
-    monkeypatch.setattr(run_files, "write_timeseries_csv", noting_the_process)
-    listed_two = write_outputs(r, two, plots=True, scenario=r.scenario, concurrent=True)
-    if run_files._forking():
-        assert int((tmp_path / "writer.pid").read_text()) != os.getpid()
-    assert [p.name for p in listed_two] == [p.name for p in listed_one]
-    assert [p.name for p in listed_two][:3] == ["summary.json", "timeseries.csv", "scenario.json"]
+    forked, elsewhere, listed_two = _concurrent(tmp_path, r, two, plots=True)
+    assert forked == elsewhere == _forks_here()
+    assert listed_two == [p.name for p in listed_one]
+    assert [p.name for p in listed_one][:3] == ["summary.json", "timeseries.csv", "scenario.json"]
     a, b = _files(one), _files(two)
     assert a.keys() == b.keys() and len(a) == 7
     a.pop("summary.json"), b.pop("summary.json")  # the same dict, written twice
@@ -111,16 +147,23 @@ def test_concurrent_writing_gives_the_same_files_from_a_child(tmp_path, monkeypa
 
 def test_a_failure_in_the_writing_child_is_raised_here(tmp_path):
     r = surveyed_run()
-    (tmp_path / "timeseries.csv").mkdir()  # cannot be written as a file
-    with pytest.raises(IsADirectoryError):
-        write_outputs(r, tmp_path, plots=False, concurrent=True)
-    assert (tmp_path / "report.html").exists()  # the rest was written meanwhile
+    out = tmp_path / "out"
+    (out / "timeseries.csv").mkdir(parents=True)  # cannot be written as a file
+    forked, _, raised = _concurrent(tmp_path, r, out, plots=False)
+    assert raised == "IsADirectoryError"
+    if forked:
+        assert (out / "report.html").exists()  # the rest was written meanwhile
 
 
-def test_no_child_is_forked_on_macos_or_on_one_cpu(monkeypatch):
+def test_no_child_is_forked_on_macos_on_one_cpu_or_with_polars_loaded(monkeypatch):
     forks = "fork" in multiprocessing.get_all_start_methods() and run_files.sys.platform != "darwin"
-    if forks and run_files.usable_cpus() > 1 and threading.active_count() == 1:
-        assert run_files._forking()
+    with monkeypatch.context() as m:
+        m.delitem(sys.modules, "polars", raising=False)
+        if forks and run_files.usable_cpus() > 1 and threading.active_count() == 1:
+            assert run_files._forking()
+    with monkeypatch.context() as m:
+        m.setitem(sys.modules, "polars", sys)  # loaded: its threads would not be in a child
+        assert not run_files._forking()
     with monkeypatch.context() as m:
         m.setattr(run_files.sys, "platform", "darwin")
         assert not run_files._forking()
@@ -140,11 +183,12 @@ def test_with_another_thread_running_the_time_series_is_written_here(tmp_path, m
         monkeypatch.setattr(
             run_files,
             "write_timeseries_csv",
-            lambda rows, path: (pids.append(os.getpid()), writer(rows, path)),
+            lambda frames, path: (pids.append(os.getpid()), writer(frames, path)),
         )
         write_outputs(r, tmp_path, plots=False, concurrent=True)
         assert pids == [os.getpid()]
     finally:
         stop.set()
         t.join()
-    assert (tmp_path / "timeseries.csv").read_bytes() == _plain_timeseries_csv(r.rows)
+    write_timeseries_csv(r.frames, tmp_path / "here.csv")
+    assert (tmp_path / "timeseries.csv").read_bytes() == (tmp_path / "here.csv").read_bytes()
