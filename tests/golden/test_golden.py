@@ -6,6 +6,14 @@ order, mode and reason, their times to 1e-9 s. The goldens are the NMPC's pure p
 path (numba) computes the same QPs to rounding (~1e-14), which a closed loop with an active-set
 QP and a line search eventually turns into a different decision (a tick where a step is
 accepted or a constraint enters), so its run is held to the golden within `COMPILED_TOL_M`.
+
+The PID runs are the same to ~1e-11 whatever CPU runs them. The NMPC's pure path is not: its
+QP data go through numpy's matrix products, and OpenBLAS picks their kernel by CPU, so another
+x86 CPU rounds them differently and the closed loop carries that on. Measured on one machine
+with each kernel forced (`OPENBLAS_CORETYPE`): Haswell, Zen, Sandybridge and Prescott differ
+from the golden (recorded on another machine) by at most 5.7e-7 relative (a sum of true
+positions; the scores by 5e-9 m), with the same transitions at the same times. That run's
+numbers are held to `CROSS_CPU_REL` instead of `TOL`; its transitions stay exact.
 """
 
 from __future__ import annotations
@@ -22,15 +30,18 @@ TOL = 1e-9
 # the compiled NMPC path against the pure path's golden: scores and per-target misses, m (a
 # tenth of the seed-to-seed spread of S3; measured: 1.9e-5 m on seed 1, 4.9e-6 m on seed 2)
 COMPILED_TOL_M = 5e-4
+# the NMPC's pure path on another CPU's BLAS kernel (measured worst 5.7e-7, see above)
+CROSS_CPU_REL = 1e-5
+CPU_DEPENDENT = {"s3-noisy-nmpc-spline"}
 
 
-def _close(a, b) -> bool:
+def _close(a, b, rel: float = TOL) -> bool:
     if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=True))
+        return len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b, strict=True))
     if isinstance(a, float) or isinstance(b, float):
         if a is None or b is None:
             return a is b
-        return math.isclose(a, b, rel_tol=TOL, abs_tol=TOL)
+        return math.isclose(a, b, rel_tol=rel, abs_tol=TOL)
     return a == b
 
 
@@ -38,15 +49,16 @@ def _close(a, b) -> bool:
 def test_golden_run_is_unchanged(name, seed):
     want = json.loads((HERE / f"{name}-seed{seed}.json").read_text())
     got = golden_run(name, seed)
+    rel = CROSS_CPU_REL if name in CPU_DEPENDENT else TOL
     for key in SUMMARY_KEYS:
-        assert _close(got[key], want[key]), f"{key}: {got[key]} != {want[key]}"
+        assert _close(got[key], want[key], rel), f"{key}: {got[key]} != {want[key]}"
     assert got["survey_stations"] == want["survey_stations"]
     assert len(got["transitions"]) == len(want["transitions"])
     for g, w in zip(got["transitions"], want["transitions"], strict=True):
         assert (g["from"], g["to"], g["reason"]) == (w["from"], w["to"], w["reason"])
         assert math.isclose(g["t"], w["t"], abs_tol=TOL)
     for key, w in want["fingerprint"].items():
-        assert _close(got["fingerprint"][key], w), (
+        assert _close(got["fingerprint"][key], w, rel), (
             f"fingerprint {key}: {got['fingerprint'][key]} != {w}"
         )
 
