@@ -471,6 +471,101 @@ def shifted_guess(w_old, shift, n, c, phi0, rad, lbw, ubw, out):
 
 
 @_jit
+def box_qp(h, g, a_t, lba, uba, lbx, ubx, state, x, lam_a, lam_x):
+    """The strictly convex QP min ½xᵀhx + gᵀx, lbx ≤ x ≤ ubx, lba ≤ a·x ≤ uba (a_t: a
+    transposed, (nz, nb)) when none of the a-rows binds: a primal–dual active-set method on the
+    bounds alone, from the bounds held last time (state (nz,) int8: −1 at the lower bound, +1
+    at the upper, 0 free; updated), each pass solving for the free variables (Cholesky of their
+    block of h) and moving the bounds that are crossed or pulled away from at once. Writes x and
+    CasADi's multipliers (h·x + g + aᵀ·λ_a + λ_x = 0, λ < 0 at a lower bound, > 0 at an upper
+    one). Returns False when an a-row is violated at the bounds' optimum, the free block is not
+    positive definite or the passes run out: then the caller asks the general solver (daqp);
+    a True solve is certified by `qp_optimal` before use."""
+    nz, nb = a_t.shape
+    hff = np.empty((nz, nz))
+    rhs = np.empty(nz)
+    free = np.empty(nz, dtype=np.int64)
+    gscale = 1.0
+    for i in range(nz):
+        gscale = max(gscale, abs(g[i]))
+        if state[i] < 0 and not lbx[i] > -np.inf or state[i] > 0 and not ubx[i] < np.inf:
+            state[i] = 0
+    for _ in range(2 * nz + 5):
+        nf = 0
+        for i in range(nz):
+            if state[i] < 0:
+                x[i] = lbx[i]
+            elif state[i] > 0:
+                x[i] = ubx[i]
+            else:
+                free[nf] = i
+                nf += 1
+        for a in range(nf):  # h_FF·x_F = −g_F − h_FB·x_B, by Cholesky (lower, in place)
+            i = free[a]
+            s = -g[i]
+            for j in range(nz):
+                if state[j] != 0:
+                    s -= h[i, j] * x[j]
+            rhs[a] = s
+            for b in range(a + 1):
+                hff[a, b] = h[i, free[b]]
+        for j in range(nf):
+            s = hff[j, j]
+            for k in range(j):
+                s -= hff[j, k] * hff[j, k]
+            if not s > 0.0:
+                return False
+            hff[j, j] = np.sqrt(s)
+            for i in range(j + 1, nf):
+                s = hff[i, j]
+                for k in range(j):
+                    s -= hff[i, k] * hff[j, k]
+                hff[i, j] = s / hff[j, j]
+        for i in range(nf):
+            s = rhs[i]
+            for k in range(i):
+                s -= hff[i, k] * rhs[k]
+            rhs[i] = s / hff[i, i]
+        for i in range(nf - 1, -1, -1):
+            s = rhs[i]
+            for k in range(i + 1, nf):
+                s -= hff[k, i] * rhs[k]
+            rhs[i] = s / hff[i, i]
+        for a in range(nf):
+            x[free[a]] = rhs[a]
+        changed = False
+        for i in range(nz):
+            if state[i] == 0:
+                if x[i] < lbx[i] - 1e-12 * (1.0 + abs(lbx[i])):
+                    state[i] = -1
+                    changed = True
+                elif x[i] > ubx[i] + 1e-12 * (1.0 + abs(ubx[i])):
+                    state[i] = 1
+                    changed = True
+                lam_x[i] = 0.0
+                continue
+            mu = g[i]  # the gradient; a bound holds while it pushes against it
+            for j in range(nz):
+                mu += h[i, j] * x[j]
+            lam_x[i] = -mu
+            if state[i] * mu > 1e-12 * gscale:
+                state[i] = 0
+                changed = True
+        if not changed:
+            break
+    else:
+        return False
+    for r in range(nb):
+        lam_a[r] = 0.0
+        v = 0.0
+        for p in range(nz):
+            v += a_t[p, r] * x[p]
+        if v < lba[r] - 1e-9 * (1.0 + abs(lba[r])) or v > uba[r] + 1e-9 * (1.0 + abs(uba[r])):
+            return False
+    return True
+
+
+@_jit
 def _near(v, lo, hi, tol):
     """v within [lo, hi] widened by tol·(1 + |bound|)."""
     return v >= lo - tol * (1.0 + abs(lo)) and v <= hi + tol * (1.0 + abs(hi))

@@ -27,7 +27,12 @@ ParamStore at each solve), so a new bent angle needs no rebuild. Solvers (`nlp_s
     ran): the compiled one (`nmpc_kernels`: the shooting with its sensitivities and the
     condensing compiled by numba from the one model, each QP solve certified by its KKT
     conditions; the default when numba is installed) or the pure one (that one CasADi
-    Function); both compute the same numbers to rounding (tested);
+    Function); both compute the same numbers to rounding (tested). The compiled path solves
+    each QP first by a primal–dual active-set method on the bounds alone (`_nmpc_jit.box_qp`,
+    warm-started from the bounds held at the last QP; ~11 µs against daqp's ~50 µs through
+    CasADi on S3), used when its solution meets the WOB band and passes the KKT certificate,
+    daqp otherwise (on S3 seed 1 the box solver's optimum was certified for all 1,326 QPs,
+    within 2e-10 of daqp's);
   - "sparse": the multiple-shooting QP as it is, solved by qrqp (the QP data as nonzeros), its
     active set warm-started from the last QP.
   On S3 noisy + NMPC path the SQP (condensed) scored a median of 0.0302 m over seeds 1–10
@@ -297,6 +302,9 @@ class NMPC(PredictiveController):
             qp.arg("lba"), qp.arg("uba"), qp.arg("lbx"), qp.arg("ubx"), _KKT_TOL,
         )  # fmt: skip
         self._certify = lambda: kern.qp_optimal(*kkt)
+        self._bounds_held = np.zeros(nz, dtype=np.int8)  # the box QP's warm start
+        box = (*kkt[:3], *kkt[6:10], self._bounds_held, *kkt[3:6])
+        self._box_qp = lambda: kern.box_qp(*box)
 
     def _build_dense_qp(self) -> None:
         """The condensed QP's solver (dense: NU·c + N unknowns, the 2·N band rows)."""
@@ -318,6 +326,8 @@ class NMPC(PredictiveController):
 
     def _reset_solver(self) -> None:
         self.w = None
+        if self.kernel == "numba":
+            self._bounds_held[:] = 0
         self.lam_g = None
         self.lam_x = None
 
@@ -484,10 +494,17 @@ class NMPC(PredictiveController):
         """`_qp_step_condensed` through the compiled kernels: the QP's data written into the
         QP's inputs in one kernel call, the step and the multipliers in another."""
         f0 = self.sqp_data.qp_data(w)
-        st = self._solve_qp()
+        qp = self.qp
+        if self._box_qp() and self._certify():  # else the dense solver (daqp) solves it
+            st = _CERTIFIED
+            qp.arg("lam_a0")[:] = qp.out("lam_a")
+            qp.arg("lam_x0")[:] = qp.out("lam_x")
+        else:
+            st = self._solve_qp()
+            self._bounds_held[:] = np.sign(qp.out("lam_x"))
         if not st.get("success", False):
             return str(st.get("return_status", ""))
-        qp, dw = self.qp, self._dw
+        dw = self._dw
         lam_max, gdw, viol0 = self.sqp_data.step(qp.out("x"), qp.out("lam_a"), dw)
         return dw, gdw, viol0, f0, lam_max
 

@@ -234,3 +234,33 @@ def test_qp_certificate_accepts_the_solvers_optimum_and_nothing_else(jit):
         assert not c._certify()
         arr[j] = old
     assert c._certify()
+
+
+def test_box_qp_gives_the_dense_solvers_optimum_or_declines(jit):
+    """The compiled path's QP solver for the bounds alone: on an SQP iteration's QP it finds the
+    optimum daqp finds (cold and warm-started, certified); when a WOB-band row binds it declines
+    (False), and daqp solves that QP."""
+    c = _nmpc(_params())
+    data = _step_data(c)
+    c._prepare(data.vector())
+    c.sqp_data.qp_data(c._initial_guess(data))
+    qp, nz, nb = c.qp, c.nz, 2 * c.n
+    qp.arg("lam_a0")[:] = 0.0
+    qp.arg("lam_x0")[:] = 0.0
+    qp()
+    assert qp.stats()["success"]
+    want = [qp.out(k).copy() for k in ("x", "lam_a", "lam_x")]
+    assert np.any(want[2] != 0.0) and not np.any(want[1] != 0.0)  # bounds bind, no band row
+    for warm in (False, True):
+        qp.out("x")[:] = np.nan
+        c._bounds_held[:] = np.sign(want[2]) if warm else 0
+        assert c._box_qp() and c._certify()
+        for k, v in zip(("x", "lam_a", "lam_x"), want, strict=True):
+            np.testing.assert_allclose(qp.out(k), v, rtol=0, atol=1e-8 * (1 + np.abs(v).max()))
+    ax = qp.arg("a").reshape(nz, nb).T @ qp.out("x")
+    qp.arg("uba")[0] = ax[0] - 0.1 * (1.0 + abs(ax[0]))  # the band's first row now binds
+    qp.arg("lba")[0] = min(qp.arg("lba")[0], qp.arg("uba")[0])
+    c._bounds_held[:] = 0
+    assert not c._box_qp()
+    qp()
+    assert qp.stats()["success"] and np.any(qp.out("lam_a") != 0.0)
