@@ -109,7 +109,7 @@ def piece(name, fn):
     return v
 piece("polars imported", lambda: __import__("polars"))
 cols = piece("the Frames as columns (flatten_columns)", lambda: flatten_columns(result.frames))
-piece("timeseries.csv from them (polars)", lambda: table_of_columns(cols, len(result.frames)).write_csv(out / "t.csv", line_terminator="\r\n"))
+piece("timeseries.csv from them (polars)", lambda: table_of_columns(cols, len(result.frames)).write_csv(out / "t.csv", line_terminator="\\r\\n"))
 piece("summary.json, scenario.json", lambda: (run_files.dump_json(result.summary, out / "s.json"), sc.model_dump_json(indent=2)))
 piece("matplotlib imported", lambda: __import__("matplotlib.figure"))
 piece("path.png, drilling.png", lambda: write_plots(result, out))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.special import gammaincinv
 
 from sim_core.survey_mode import inc_az, inc_az_jacobian
 from sim_core.telemetry import sym3_matrix
@@ -32,12 +33,17 @@ def nees(error: np.ndarray, cov: np.ndarray) -> float:
 
 
 def nees_band(dof: int, runs: int, level: float = 0.95) -> tuple[float, float]:
-    """Two-sided `level` band of the NEES averaged over `runs` runs of `dof` dimensions."""
-    from scipy.stats import chi2  # a slow import, only where a band is asked for
-
+    """Two-sided `level` band of the NEES averaged over `runs` runs of `dof` dimensions: the
+    χ²(dof·runs) quantiles over `runs`."""
     a = (1.0 - level) / 2.0
     n = dof * runs
-    return float(chi2.ppf(a, n) / runs), float(chi2.ppf(1.0 - a, n) / runs)
+    return float(chi2_quantile(a, n) / runs), float(chi2_quantile(1.0 - a, n) / runs)
+
+
+def chi2_quantile(q: float, dof: float) -> float:
+    """The χ²(dof) quantile at probability q, as scipy.stats.chi2.ppf computes it (through
+    the inverse regularised incomplete gamma function) without importing scipy.stats (~0.3 s)."""
+    return 2.0 * float(gammaincinv(dof / 2.0, q))
 
 
 def graded_hits(

@@ -42,7 +42,7 @@ class RigFloorGuidance:
         self.w_pos = 0.0 if nz is None else nz.w_pos
         self.w_angle = 0.0 if nz is None else nz.w_omega
         self.rop = 1.0e-3 if scenario is None else scenario.rop.nominal_m_s
-        ball_points()  # drawn (and scipy.stats imported) now rather than as the bit passes a target
+        ball_points()  # read now rather than as the bit passes a target
         self.reset()
 
     def reset(self) -> None:

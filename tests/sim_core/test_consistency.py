@@ -45,3 +45,13 @@ def test_hit_calls_are_graded_against_the_true_miss():
     )
     assert g["bit_position_nees"] == pytest.approx(1.0)
     assert g["bit_position_error_m"] == pytest.approx(1e-3)
+
+
+@pytest.mark.parametrize("dof", [1, 2, 3, 6, 60])
+@pytest.mark.parametrize("q", [1e-6, 0.025, 0.5, 0.975, 0.999999])
+def test_the_chi2_quantile_is_scipy_stats_to_the_bit(dof, q):
+    from scipy.stats import chi2
+
+    from sim_core.consistency import chi2_quantile
+
+    assert chi2_quantile(q, dof) == float(chi2.ppf(q, dof))

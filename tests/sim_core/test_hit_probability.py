@@ -151,3 +151,17 @@ def test_target_hit_carries_the_crossing_and_its_covariance_in_the_target_plane(
     )
     d = h.as_dict()
     assert d["crossing_i"] == list(h.crossing_i) and len(d["crossing_cov_i"]) == 6
+
+
+def test_the_committed_ball_points_are_what_scipy_draws():
+    from pathlib import Path
+
+    from sim_core import hit_probability
+    from sim_core.hit_probability import ball_points, ball_points_source, draw_ball_points
+
+    committed = Path(hit_probability.__file__).with_name("_ball_points.py").read_text()
+    assert committed == ball_points_source()
+    pts, drawn = ball_points(), draw_ball_points()
+    assert pts.shape == drawn.shape == (4096, 3) and pts.dtype == drawn.dtype
+    assert pts.tobytes() == drawn.tobytes()  # bit for bit
+    assert not pts.flags.writeable  # one copy for every forecast: not to be changed
