@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections import namedtuple
 from collections.abc import Callable
 
 import casadi as ca
@@ -30,6 +31,15 @@ JIT_ENV = "DRILLTWIN_JIT"  # "0": never use numba (the plain-Python kernel runs)
 def param_vector(params: ModelParams) -> np.ndarray:
     """The model parameters as one vector (the order of `PARAM_FIELDS`)."""
     return np.array([float(getattr(params, k)) for k in PARAM_FIELDS])
+
+
+ParamTuple = namedtuple("ParamTuple", PARAM_FIELDS)
+
+
+def param_tuple(params: ModelParams) -> tuple:
+    """The model parameters as a named tuple of floats: what a compiled kernel reads the model's
+    functions' `params.<field>` from (numba takes no dataclass)."""
+    return ParamTuple(*(float(getattr(params, k)) for k in PARAM_FIELDS))
 
 
 def symbolic_params(name: str = "theta") -> tuple[ca.SX, ModelParams]:
@@ -142,6 +152,58 @@ def jitted(name: str, fn: Callable) -> Callable | None:
 
         _JITTED[name] = numba.njit(cache=True)(fn)
     return _JITTED[name]
+
+
+def plant_kernel() -> Callable | None:
+    """`plant_step.plant_step` compiled by numba (the model's functions it calls compiled with
+    it), or None when numba is unavailable or switched off.
+
+    numba's disk cache is keyed to `plant_step.py` alone, not to the generated Euler kernel or
+    `model` that it calls, so a cached kernel is probed once a process against the plain Python
+    function: one that does not give the same numbers bit for bit is compiled again without
+    the cache (and, were it still unequal, not used)."""
+    if not jit_available():
+        return None
+    if "plant" not in _JITTED:
+        import numba
+        from numba.extending import register_jitable
+
+        from sim_core import model, plant_step
+
+        for fn in (
+            _euler_kernel.euler_step,
+            model.hoist_speed_m_s,
+            model.load_cell_wob,
+            plant_step.slew,
+            plant_step.rop_and_torque,
+        ):
+            register_jitable(fn)
+        kern = numba.njit(cache=True)(plant_step.plant_step)
+        if not _plant_probe_agrees(kern):
+            kern = numba.njit(cache=False)(plant_step.plant_step)
+        _JITTED["plant"] = kern if _plant_probe_agrees(kern) else None
+    return _JITTED["plant"]
+
+
+def _plant_probe_agrees(kern: Callable) -> bool:
+    """The compiled plant tick gives the plain function's numbers on a drilling probe state."""
+    from sim_core import plant_step as ps
+
+    rng = np.random.default_rng(7)
+    theta = rng.uniform(0.1, 1.0, N_MODEL_PARAMS)
+    c = rng.uniform(0.1, 1.0, ps.N_CONST)
+    c[ps.DT], c[ps.SPINUP], c[ps.NOISY], c[ps.ROP_THESIS] = 0.1, 0.0, 1.0, 0.0
+    s0 = rng.uniform(0.0, 1.0, ps.N_STATE)
+    s0[ps.P_HM], s0[ps.L_DRILLED], s0[ps.JAMMED] = 1.0, 0.5, 0.0
+    x0 = np.abs(rng.normal(size=7))
+    args = (np.array([50.0, 1.0, 1.0]), c, theta, ParamTuple(*theta.tolist()), rng.normal(size=6))
+    out = []
+    for fn in (ps.plant_step, kern):
+        s, x = s0.copy(), np.empty(7)
+        k = fn(s, x0.copy(), *args, 0, np.zeros(2), np.zeros(2), x)
+        out.append((s, x, k))
+    (sa, xa, ka), (sb, xb, kb) = out
+    return ka == kb == 6 and np.array_equal(sa, sb) and np.array_equal(xa, xb)
 
 
 def euler_kernel() -> Callable | None:

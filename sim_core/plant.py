@@ -6,9 +6,11 @@ w_pos on the position-rate channels, i.e. a two-sided spectral density (units²/
 variance w/dt added to the rate over a step of dt adds N(0, w·dt) to the state; the noise acts
 only while the bit is drilling (ROP > 0), since it stands for the rock's effect on the hole.
 
-The Euler step runs in the kernel `kernels.euler_kernel()` generated from `model.derivative`
-(numba-compiled) when numba is available, or through `model.derivative` itself (the pure path);
-both give the same numbers (tested per tick), and `Plant.kernel` says which ran.
+The tick (motors, ROP, jams, the Euler step, the noise, the load cell) is one function over
+numbers, `plant_step.plant_step`, compiled by numba when it is available (`kernels.plant_kernel()`)
+or run as plain Python (the pure path); its Euler step is the kernel generated from
+`model.derivative`. Both give the same numbers (tested per tick), and `Plant.kernel` says which
+ran.
 
 Beyond the 7 states the plant keeps the hoisting-motor position p_hm and the drilled length
 l_drilled (both measured depth, m, positive down, 0 where the bit first tags the rock); the
@@ -23,14 +25,30 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_core.config import Scenario
-from sim_core.kernels import euler_kernel, param_vector
-from sim_core.model import (
-    ModelParams,
-    ParamStore,
-    as_store,
-    derivative,
-    hoist_speed_m_s,
-    load_cell_wob,
+from sim_core.kernels import param_tuple, param_vector, plant_kernel
+from sim_core.model import ModelParams, ParamStore, as_store, load_cell_wob
+from sim_core.normal_draws import NormalDraws
+from sim_core.plant_step import (
+    DT,
+    HM_ACCEL,
+    HM_LIMIT,
+    JAMMED,
+    N_CONST,
+    N_STATE,
+    NOISY,
+    ON_BOTTOM,
+    P_HM,
+    ROP_NOMINAL,
+    ROP_THESIS,
+    SD_OMEGA,
+    SD_POS,
+    SPINUP,
+    TD_ACCEL,
+    TD_LIMIT,
+    TORQUE_NOMINAL,
+    WOB_EXPONENT,
+    WOB_REF,
+    plant_step,
 )
 
 
@@ -61,15 +79,29 @@ class PlantState:
     motor_ready: bool
 
 
-def _slew(current: float, target: float, rate: float, dt: float) -> float:
-    step = rate * dt
-    return current + max(-step, min(step, target - current))
+# the plant's scalars, in `plant_step`'s order (flags as 0.0/1.0 there)
+_STATE_FIELDS = (
+    "t",
+    "td_rpm",
+    "hm_rpm",
+    "motor_on_time",
+    "p_hm",
+    "l_drilled",
+    "rop",
+    "torque",
+    "td_angle",
+    "jammed",
+    "on_bottom",
+)
 
 
 class Plant:
     """Truth integration of the rig for one scenario; `step(command)` advances by dt.
 
-    `fast=False` takes the pure path (`model.derivative`) even when the compiled kernel exists.
+    The tick is `plant_step.plant_step`, compiled by numba (`kernel` "numba") or run as plain
+    Python (`fast=False`, or no numba: `kernel` "python"); the same numbers either way. The
+    process noise's normals are drawn from `rng` in blocks and taken in order: the same
+    sequence as one draw of 6 a drilling tick.
     """
 
     def __init__(
@@ -83,36 +115,46 @@ class Plant:
         self.store = as_store(params)
         self.rng = rng
         self.dt = scenario.dt_s
-        self._euler = euler_kernel() if fast else None
-        self.kernel = "python" if self._euler is None else "numba"
-        self._theta_for: ModelParams | None = None
-        self._theta = np.zeros(0)
+        kern = plant_kernel() if fast else None
+        self._step = plant_step if kern is None else kern
+        self.kernel = "python" if kern is None else "numba"
+        self._params_for: ModelParams | None = None
         self._u = np.zeros(2)
-        self._rop_dt = np.array([0.0, self.dt])
-        # per-run constants of the tick: the rig's limits and the process noise's σ per step
-        # (one draw of 6 normals: the Euler-rate channels' 3, then the position channels' 3)
-        rig, nz = scenario.rig, scenario.noise
-        self._td_limit, self._hm_limit = rig.td_speed_limit_rpm, rig.hm_speed_limit_rpm
-        self._td_accel, self._hm_accel = rig.td_accel_limit_rpm_s, rig.hm_accel_limit_rpm_s
-        self._spinup_s = rig.downhole_motor_spinup_s
+        self._rop_dt = np.zeros(2)
+        self._cmd = np.zeros(3)
+        self._no_normals = np.zeros(0)
+        rig, nz, r = scenario.rig, scenario.noise, scenario.rop
+        c = np.zeros(N_CONST)
+        c[DT] = self.dt
+        c[TD_LIMIT], c[HM_LIMIT] = rig.td_speed_limit_rpm, rig.hm_speed_limit_rpm
+        c[TD_ACCEL], c[HM_ACCEL] = rig.td_accel_limit_rpm_s, rig.hm_accel_limit_rpm_s
+        c[SPINUP] = rig.downhole_motor_spinup_s
         self._noisy = nz.w_omega > 0.0 or nz.w_pos > 0.0
-        sd_omega, sd_pos = math.sqrt(nz.w_omega * self.dt), math.sqrt(nz.w_pos * self.dt)
-        self._noise_sd = np.array([sd_omega] * 3 + [sd_pos] * 3)
+        c[NOISY] = 1.0 if self._noisy else 0.0
+        c[SD_OMEGA], c[SD_POS] = math.sqrt(nz.w_omega * self.dt), math.sqrt(nz.w_pos * self.dt)
+        c[ROP_THESIS] = 1.0 if r.model == "thesis" else 0.0
+        c[ROP_NOMINAL], c[WOB_REF], c[WOB_EXPONENT] = r.nominal_m_s, r.wob_ref_n, r.wob_exponent
+        c[TORQUE_NOMINAL] = r.torque_nm_at_nominal
+        self._c = c
         self.reset()
 
     def reset(self) -> None:
-        self.t = 0.0
+        self._s = np.zeros(N_STATE)
+        self._s[P_HM] = -self.sc.rig.start_height_m
         self.x = np.zeros(7)
-        self.p_hm = -self.sc.rig.start_height_m
-        self.l_drilled = 0.0
-        self.td_rpm = 0.0
-        self.hm_rpm = 0.0
-        self.td_angle = 0.0
-        self.rop = 0.0
-        self.torque = 0.0
-        self.jammed = False
-        self.motor_on_time = 0.0
-        self.on_bottom = False
+        self._normals = NormalDraws(self.rng)
+        self._read_state()
+
+    def _read_state(self) -> None:
+        """The plant's scalars as attributes (floats and bools) from `_s`."""
+        v = self._s.tolist()
+        (self.t, self.td_rpm, self.hm_rpm, self.motor_on_time, self.p_hm, self.l_drilled) = v[:6]
+        self.rop, self.torque, self.td_angle = v[6:9]
+        self.jammed, self.on_bottom = v[JAMMED] != 0.0, v[ON_BOTTOM] != 0.0
+
+    def _write_state(self) -> None:
+        """`_s` from the attributes (after they were set from outside the tick)."""
+        self._s[:] = [float(getattr(self, k)) for k in _STATE_FIELDS]
 
     @property
     def params(self) -> ModelParams:
@@ -137,71 +179,40 @@ class Plant:
         self.x[6] = load_cell_wob(p_hm_m, l_drilled_m, self.params)
         self.td_rpm, self.hm_rpm = td_rpm, hm_rpm
         self.on_bottom = p_hm_m > l_drilled_m
+        self._write_state()
 
     def jam(self) -> None:
         """Stall the downhole motor: ROP is 0 until the bit is picked up off bottom."""
         self.jammed = True
-
-    # --------------------------------------------------------------- ROP and torque (SPEC §3)
-    def _rop_and_torque(self, motor_ready: bool) -> tuple[float, float]:
-        if not (motor_ready and self.on_bottom):
-            return 0.0, 0.0
-        r = self.sc.rop
-        wob = self.x[6]
-        if self.jammed:
-            return 0.0, 3.0 * r.torque_nm_at_nominal
-        if r.model == "thesis":
-            rop = r.nominal_m_s
-        else:
-            rop = min(3.0 * r.nominal_m_s, r.nominal_m_s * (wob / r.wob_ref_n) ** r.wob_exponent)
-        return rop, r.torque_nm_at_nominal * wob / r.wob_ref_n
+        self._s[JAMMED] = 1.0
 
     def step(self, cmd: Command) -> None:
-        dt = self.dt
-        td_cmd = max(-self._td_limit, min(self._td_limit, cmd.td_rpm))
-        hm_cmd = max(-self._hm_limit, min(self._hm_limit, cmd.hm_rpm))
-        self.td_rpm = _slew(self.td_rpm, td_cmd, self._td_accel, dt)
-        self.hm_rpm = _slew(self.hm_rpm, hm_cmd, self._hm_accel, dt)
-        self.motor_on_time = self.motor_on_time + dt if cmd.motor_on else 0.0
-        motor_ready = cmd.motor_on and self.motor_on_time >= self._spinup_s
-
-        self.on_bottom = self.p_hm > self.l_drilled
-        if self.jammed and not self.on_bottom:
-            self.jammed = False
-        rop, self.torque = self._rop_and_torque(motor_ready)
         params = self.store.params
-        p_hm_next = self.p_hm + dt * hoist_speed_m_s(self.hm_rpm, params)
-        # the bit cannot drill past where the string holds it
-        self.rop = max(0.0, min(rop, (p_hm_next - self.l_drilled) / dt))
-
-        x = self._euler_step()
-        if self.rop > 0.0 and self._noisy:
-            w = self._noise_sd * self.rng.standard_normal(6)  # = normal(0, σ) draw by draw
-            x[3:6] += w[0:3]
-            x[0:3] += w[3:6]
-        self.p_hm = p_hm_next
-        self.l_drilled += dt * self.rop
-        x[6] = load_cell_wob(self.p_hm, self.l_drilled, params)
-        self.x = x
-        self.td_angle += dt * self.td_rpm * 2.0 * math.pi / 60.0
-        self.t += dt
-
-    def _euler_step(self) -> np.ndarray:
-        """x + dt·f(x, u, ROP): the compiled kernel, or the model itself (pure path)."""
-        if self._euler is None:
-            xdot = derivative(self.x, (self.td_rpm, self.hm_rpm), self.params, self.rop)
-            return self.x + self.dt * xdot
-        params = self.store.params
-        if self._theta_for is not params:
+        if self._params_for is not params:
             self._theta = param_vector(params)
-            self._theta_for = params
-        u, rd = self._u, self._rop_dt
-        u[0] = self.td_rpm
-        u[1] = self.hm_rpm
-        rd[0] = self.rop
+            self._params = params if self.kernel == "python" else param_tuple(params)
+            self._params_for = params
+        normals, k = self._normals.ahead(6) if self._noisy else (self._no_normals, 0)
+        c = self._cmd
+        c[0], c[1], c[2] = cmd.td_rpm, cmd.hm_rpm, 1.0 if cmd.motor_on else 0.0
         x = np.empty(7)
-        self._euler(self.x, u, rd, self._theta, x)
-        return x
+        k = self._step(
+            self._s,
+            self.x,
+            c,
+            self._c,
+            self._theta,
+            self._params,
+            normals,
+            k,
+            self._u,
+            self._rop_dt,
+            x,
+        )
+        if self._noisy:
+            self._normals.advance(k)
+        self.x = x
+        self._read_state()
 
     def snapshot(self) -> PlantState:
         return PlantState(
@@ -216,5 +227,5 @@ class Plant:
             torque_nm=self.torque,
             jammed=self.jammed,
             on_bottom=self.on_bottom,
-            motor_ready=self.motor_on_time >= self._spinup_s,
+            motor_ready=self.motor_on_time >= self._c[SPINUP],
         )

@@ -25,6 +25,7 @@ import numpy as np
 from sim_core.backend import MATH
 from sim_core.config import NoiseConfig
 from sim_core.frames import inertial_to_control, rot_ic_body
+from sim_core.normal_draws import NormalDraws
 
 LOAD_CELL_FULL_SCALE_N = 2500.0  # ±10 V ↔ ±2500 N
 LOAD_CELL_FULL_SCALE_V = 10.0
@@ -160,6 +161,7 @@ class IMU:
         # thesis mode reads the biases as floats (scalar math beats numpy on three numbers)
         self._acc_bias = [float(b) for b in self.acc_bias]
         self._roll_bias = float(self.mag_bias[0])
+        self._draws = NormalDraws(rng)  # thesis mode's noise, after the biases' draws
 
     def read(self, phi: float, theta: float, psi: float, omega_b: np.ndarray | None):
         """Angles (φ, θ, ψ) measured, and the raw vectors (None in thesis mode). `omega_b`
@@ -167,13 +169,15 @@ class IMU:
         c = self.cfg
         rng = self.rng
         if c.imu_mode == "thesis":
+            # normal(0, σ) = 0 + σ·z: the accelerometer's 3 draws, then the roll's
             b = self._acc_bias
             if c.acc_noise > 0:
-                b = (self.acc_bias + rng.normal(0.0, c.acc_noise, 3)).tolist()
+                z = self._draws.take(3)
+                b = [bi + (0.0 + c.acc_noise * zi) for bi, zi in zip(b, z, strict=True)]
             th, ps = gravity_tilt_angles(phi, theta, psi, b)
             ph = phi + self._roll_bias
             if c.mag_noise > 0:
-                ph += rng.normal(0.0, c.mag_noise)
+                ph += 0.0 + c.mag_noise * self._draws.take(1)[0]
             return ph, th, ps, None, None, None
         r = rot_ic_body(phi, theta, psi)
         acc = r.T @ self.grav_ref_c + self.acc_bias + rng.normal(0.0, c.acc_noise or 0.0, 3)

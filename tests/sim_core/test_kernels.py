@@ -68,3 +68,16 @@ def test_ekf_kernel_switched_off_or_missing_leaves_the_casadi_step(monkeypatch):
     monkeypatch.delenv(kernels.JIT_ENV)
     monkeypatch.setitem(sys.modules, "numba", None)
     assert ekf_kernel() is None
+
+
+def test_plant_kernel_is_probed_against_the_plain_tick():
+    pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
+    kern = kernels.plant_kernel()
+    assert kern is not None and kernels._plant_probe_agrees(kern)
+
+    def off_by_rounding(s, x, *rest):
+        k = kern(s, x, *rest)
+        rest[-1][0] = np.nextafter(rest[-1][0], np.inf)  # x_out: one ulp off
+        return k
+
+    assert not kernels._plant_probe_agrees(off_by_rounding)
