@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections import namedtuple
 from collections.abc import Callable
 
 import casadi as ca
@@ -33,13 +32,18 @@ def param_vector(params: ModelParams) -> np.ndarray:
     return np.array([float(getattr(params, k)) for k in PARAM_FIELDS])
 
 
-ParamTuple = namedtuple("ParamTuple", PARAM_FIELDS)
+PARAM_DTYPE = np.dtype([(k, np.float64) for k in PARAM_FIELDS])
 
 
-def param_tuple(params: ModelParams) -> tuple:
-    """The model parameters as a named tuple of floats: what a compiled kernel reads the model's
-    functions' `params.<field>` from (numba takes no dataclass)."""
-    return ParamTuple(*(float(getattr(params, k)) for k in PARAM_FIELDS))
+def param_record(params: ModelParams) -> np.ndarray:
+    """The model parameters as a one-element structured array: its element `[0]` is a record
+    whose fields a compiled kernel reads as the model's functions read `params.<field>` (numba
+    takes no dataclass; a record array is passed faster than a tuple). `.view(np.recarray)`
+    gives plain Python the same attribute access."""
+    rec = np.zeros(1, dtype=PARAM_DTYPE)
+    for k in PARAM_FIELDS:
+        rec[0][k] = float(getattr(params, k))
+    return rec
 
 
 def symbolic_params(name: str = "theta") -> tuple[ca.SX, ModelParams]:
@@ -196,9 +200,12 @@ def _plant_probe_agrees(kern: Callable) -> bool:
     s0 = rng.uniform(0.0, 1.0, ps.N_STATE)
     s0[ps.P_HM], s0[ps.L_DRILLED], s0[ps.JAMMED] = 1.0, 0.5, 0.0
     x0 = np.abs(rng.normal(size=7))
-    args = (np.array([50.0, 1.0, 1.0]), c, theta, ParamTuple(*theta.tolist()), rng.normal(size=6))
+    normals = rng.normal(size=6)
+    rec = np.zeros(1, dtype=PARAM_DTYPE)
+    rec[0] = tuple(theta.tolist())
     out = []
-    for fn in (ps.plant_step, kern):
+    for fn, params in ((ps.plant_step, rec.view(np.recarray)), (kern, rec)):
+        args = (np.array([50.0, 1.0, 1.0]), c, theta, params, normals)
         s, x = s0.copy(), np.empty(7)
         k = fn(s, x0.copy(), *args, 0, np.zeros(2), np.zeros(2), x)
         out.append((s, x, k))

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_core.config import Scenario
-from sim_core.kernels import param_tuple, param_vector, plant_kernel
+from sim_core.kernels import param_record, param_vector, plant_kernel
 from sim_core.model import ModelParams, ParamStore, as_store, load_cell_wob
 from sim_core.normal_draws import NormalDraws
 from sim_core.plant_step import (
@@ -190,7 +190,8 @@ class Plant:
         params = self.store.params
         if self._params_for is not params:
             self._theta = param_vector(params)
-            self._params = params if self.kernel == "python" else param_tuple(params)
+            rec = param_record(params)
+            self._params = rec.view(np.recarray) if self.kernel == "python" else rec
             self._params_for = params
         normals, k = self._normals.ahead(6) if self._noisy else (self._no_normals, 0)
         c = self._cmd

@@ -11,8 +11,8 @@ Arguments (units: s, RPM, m, m/s, N·m, N):
 - `x` (7,): the model state [x_c, y_c, z_c, φ, θ, ψ, P_wob], replaced by the new state `x_out`;
 - `cmd` (3,): commanded top-drive and hoisting-motor speeds, RPM, and the downhole motor on (1.0);
 - `c` (`N_CONST`,): the run's constants (`DT` … `SD_POS`);
-- `theta`: `kernels.param_vector(params)`; `params`: the model parameters (`ModelParams`, or
-  `kernels.param_tuple(params)` for numba);
+- `theta`: `kernels.param_vector(params)`; `params`: the model parameters as a one-element
+  record array, `kernels.param_record(params)` (`.view(np.recarray)` for plain Python);
 - `normals`, `k`: standard normal draws of the plant's generator and the index of the next one
   (the caller keeps at least 6 ahead); returns the new index.
 """
@@ -74,6 +74,7 @@ def plant_step(s, x, cmd, c, theta, params, normals, k, u, rop_dt, x_out) -> int
     """One tick of the plant (see the module docstring); `u` (2,) and `rop_dt` (2,) are scratch
     arrays for the Euler kernel's inputs."""
     dt = c[DT]
+    params = params[0]
     td_cmd = max(-c[TD_LIMIT], min(c[TD_LIMIT], cmd[0]))
     hm_cmd = max(-c[HM_LIMIT], min(c[HM_LIMIT], cmd[1]))
     td_rpm = slew(s[TD_RPM], td_cmd, c[TD_ACCEL], dt)
