@@ -32,6 +32,20 @@ def param_vector(params: ModelParams) -> np.ndarray:
     return np.array([float(getattr(params, k)) for k in PARAM_FIELDS])
 
 
+PARAM_DTYPE = np.dtype([(k, np.float64) for k in PARAM_FIELDS])
+
+
+def param_record(params: ModelParams) -> np.ndarray:
+    """The model parameters as a one-element structured array: its element `[0]` is a record
+    whose fields a compiled kernel reads as the model's functions read `params.<field>` (numba
+    takes no dataclass; a record array is passed faster than a tuple). `.view(np.recarray)`
+    gives plain Python the same attribute access."""
+    rec = np.zeros(1, dtype=PARAM_DTYPE)
+    for k in PARAM_FIELDS:
+        rec[0][k] = float(getattr(params, k))
+    return rec
+
+
 def symbolic_params(name: str = "theta") -> tuple[ca.SX, ModelParams]:
     """A symbol for `param_vector` and the ModelParams whose fields are its entries, so the
     functions built from it take the parameters as an input (a new bent angle needs no rebuild)."""
@@ -142,6 +156,61 @@ def jitted(name: str, fn: Callable) -> Callable | None:
 
         _JITTED[name] = numba.njit(cache=True)(fn)
     return _JITTED[name]
+
+
+def plant_kernel() -> Callable | None:
+    """`plant_step.plant_step` compiled by numba (the model's functions it calls compiled with
+    it), or None when numba is unavailable or switched off.
+
+    numba's disk cache is keyed to `plant_step.py` alone, not to the generated Euler kernel or
+    `model` that it calls, so a cached kernel is probed once a process against the plain Python
+    function: one that does not give the same numbers bit for bit is compiled again without
+    the cache (and, were it still unequal, not used)."""
+    if not jit_available():
+        return None
+    if "plant" not in _JITTED:
+        import numba
+        from numba.extending import register_jitable
+
+        from sim_core import model, plant_step
+
+        for fn in (
+            _euler_kernel.euler_step,
+            model.hoist_speed_m_s,
+            model.load_cell_wob,
+            plant_step.slew,
+            plant_step.rop_and_torque,
+        ):
+            register_jitable(fn)
+        kern = numba.njit(cache=True)(plant_step.plant_step)
+        if not _plant_probe_agrees(kern):
+            kern = numba.njit(cache=False)(plant_step.plant_step)
+        _JITTED["plant"] = kern if _plant_probe_agrees(kern) else None
+    return _JITTED["plant"]
+
+
+def _plant_probe_agrees(kern: Callable) -> bool:
+    """The compiled plant tick gives the plain function's numbers on a drilling probe state."""
+    from sim_core import plant_step as ps
+
+    rng = np.random.default_rng(7)
+    theta = rng.uniform(0.1, 1.0, N_MODEL_PARAMS)
+    c = rng.uniform(0.1, 1.0, ps.N_CONST)
+    c[ps.DT], c[ps.SPINUP], c[ps.NOISY], c[ps.ROP_THESIS] = 0.1, 0.0, 1.0, 0.0
+    s0 = rng.uniform(0.0, 1.0, ps.N_STATE)
+    s0[ps.P_HM], s0[ps.L_DRILLED], s0[ps.JAMMED] = 1.0, 0.5, 0.0
+    x0 = np.abs(rng.normal(size=7))
+    normals = rng.normal(size=6)
+    rec = np.zeros(1, dtype=PARAM_DTYPE)
+    rec[0] = tuple(theta.tolist())
+    out = []
+    for fn, params in ((ps.plant_step, rec.view(np.recarray)), (kern, rec)):
+        args = (np.array([50.0, 1.0, 1.0]), c, theta, params, normals)
+        s, x = s0.copy(), np.empty(7)
+        k = fn(s, x0.copy(), *args, 0, np.zeros(2), np.zeros(2), x)
+        out.append((s, x, k))
+    (sa, xa, ka), (sb, xb, kb) = out
+    return ka == kb == 6 and np.array_equal(sa, sb) and np.array_equal(xa, xb)
 
 
 def euler_kernel() -> Callable | None:
