@@ -101,7 +101,8 @@ class Plant:
     The tick is `plant_step.plant_step`, compiled by numba (`kernel` "numba") or run as plain
     Python (`fast=False`, or no numba: `kernel` "python"); the same numbers either way. The
     process noise's normals are drawn from `rng` in blocks and taken in order: the same
-    sequence as one draw of 6 a drilling tick.
+    sequence as one draw of 6 a drilling tick. The scalars (`t`, `p_hm`, `jammed`, …) are read
+    from the tick's state after each step: set them only through `reset`, `anchor` and `jam`.
     """
 
     def __init__(
