@@ -164,8 +164,8 @@ def plant_kernel() -> Callable | None:
 
     numba's disk cache is keyed to `plant_step.py` alone, not to the generated Euler kernel or
     `model` that it calls, so a cached kernel is probed once a process against the plain Python
-    function: one that does not give the same numbers bit for bit is compiled again without
-    the cache (and, were it still unequal, not used)."""
+    function: one that does not give the same numbers bit for bit (or fails to load) is
+    compiled afresh into an emptied cache (and, were it still unequal, not used)."""
     if not jit_available():
         return None
     if "plant" not in _JITTED:
@@ -184,13 +184,24 @@ def plant_kernel() -> Callable | None:
             register_jitable(fn)
         kern = numba.njit(cache=True)(plant_step.plant_step)
         if not _plant_probe_agrees(kern):
-            kern = numba.njit(cache=False)(plant_step.plant_step)
-        _JITTED["plant"] = kern if _plant_probe_agrees(kern) else None
+            # a stale or unreadable cache: emptied, compiled afresh (and cached again)
+            kern = numba.njit(cache=True)(plant_step.plant_step)
+            kern._cache.flush()
+            kern = kern if _plant_probe_agrees(kern) else None
+        _JITTED["plant"] = kern
     return _JITTED["plant"]
 
 
 def _plant_probe_agrees(kern: Callable) -> bool:
-    """The compiled plant tick gives the plain function's numbers on a drilling probe state."""
+    """The compiled plant tick gives the plain function's numbers on a drilling probe state
+    (False too when it cannot run: e.g. a disk cache written by other code fails to load)."""
+    try:
+        return _plant_probe(kern)
+    except Exception:  # noqa: BLE001 - any failure of a cached kernel means: compile afresh
+        return False
+
+
+def _plant_probe(kern: Callable) -> bool:
     from sim_core import plant_step as ps
 
     rng = np.random.default_rng(7)

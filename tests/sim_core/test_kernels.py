@@ -81,3 +81,19 @@ def test_plant_kernel_is_probed_against_the_plain_tick():
         return k
 
     assert not kernels._plant_probe_agrees(off_by_rounding)
+
+
+def test_plant_kernel_that_fails_to_load_is_compiled_afresh(monkeypatch):
+    pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
+    real, calls = kernels._plant_probe, []
+
+    def probe(kern):
+        calls.append(kern)
+        if len(calls) == 1:  # as a disk cache written by other code does
+            raise AttributeError("Can't get attribute 'OldType' on <module 'sim_core.kernels'>")
+        return real(kern)
+
+    monkeypatch.setattr(kernels, "_plant_probe", probe)
+    monkeypatch.delitem(kernels._JITTED, "plant", raising=False)
+    kern = kernels.plant_kernel()
+    assert kern is not None and len(calls) == 2 and calls[1] is kern
