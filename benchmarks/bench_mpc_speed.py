@@ -18,10 +18,10 @@ build: the NMPC path's plan and the controller's set-up).
 The rows: the default (2 SQP iterations a solve, warm-started one sample time on) on the
 compiled path (numba) and the pure path (CasADi's virtual machine), then the options: the
 real-time iteration (1 iteration), 3 iterations, qpOASES, the sparse QP by qrqp, ipopt and the
-linear MPC. TODAY holds the figures before the new warm start and 2 iterations became the
-default (3 iterations, the warm start shifted by index: the NMPC's files of commit 300530a on
-this tree, so the rest of the loop is the same), measured by `--today` in the same sitting as
-the README's table, printed beside the new ones. `--codegen` also times CasADi's
+linear MPC. TODAY holds the figures before the compiled path's SQP iteration went into two
+kernel calls and its QPs to the box solver (the default setting on main at 992d643: the same
+loop), measured by this script's `--today` with that commit's code on the path, in the same
+sitting as the README's table, printed beside the new ones. `--codegen` also times CasADi's
 C code generation of the pure path's data Function compiled by gcc (-O1). Printed figures, not a
 test; the machine is shared, so compare rows of one run.
 """
@@ -41,14 +41,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT = {"nmpc_qp": "condensed", "nmpc_qp_solver": "daqp", "max_iter": 2, "nmpc_kernel": "auto"}
 PURE = {**DEFAULT, "nmpc_kernel": "pure"}
-TODAY_SETTING = {**DEFAULT, "max_iter": 3}  # the default before: compiled, 3 SQP iterations
-# `--today` on this tree with the NMPC's files of 300530a (sim_core/control/nmpc.py,
-# mpc_common.py, sim_core/planning/nmpc_path.py, sim_core/config.py: today's controller on
-# today's loop), seed 1, headless, load average ~1.6 on the two shared cores: horizon →
-# (median ms, p95 ms, CPU median ms, CPU p95 ms, × real time wall, × real time CPU, score m)
+TODAY_SETTING = DEFAULT  # the default before (compiled, 2 SQP iterations, daqp's QPs)
+TODAY_LABEL = "before: compiled, 2 iter. (992d643)"
+# `--today` with the code of 992d643 (PYTHONPATH=<checkout> python <this script> --today),
+# seed 1, headless, load average ~2.3 on the two shared cores, just before the README's run:
+# horizon → (median ms, p95 ms, CPU median ms, CPU p95 ms, × real time wall, × real time CPU,
+# score m)
 TODAY: dict[int, tuple[float, ...]] = {
-    10: (0.40, 0.50, 0.40, 0.48, 782, 785, 0.0263),
-    20: (0.75, 0.90, 0.75, 0.89, 627, 628, 0.0212),
+    10: (1.65, 2.29, 1.63, 2.27, 154, 155, 0.0242),
+    20: (2.35, 4.27, 2.34, 4.21, 153, 154, 0.0101),
 }
 
 
@@ -177,8 +178,8 @@ def _row(kind: str, n: int, label: str, r: dict) -> str:
 def _today_row(n: int) -> str:
     med, p95, cmed, cp95, rtf, rtf_cpu, score = TODAY[n]
     return (
-        f"{'nmpc':8s} {n:3d} {'today: compiled, 3 iterations':36s} {'numba':6s} {med:9.2f} "
-        f"{p95:7.2f} {cmed:7.2f} {cp95:7.2f} {3.0:5.2f} {0:9d} {rtf:6.0f} {rtf_cpu:7.0f} "
+        f"{'nmpc':8s} {n:3d} {TODAY_LABEL:36s} {'numba':6s} {med:9.2f} "
+        f"{p95:7.2f} {cmed:7.2f} {cp95:7.2f} {2.0:5.2f} {0:9d} {rtf:6.0f} {rtf_cpu:7.0f} "
         f"{score:8.4f}"
     )
 
@@ -245,7 +246,7 @@ def main() -> None:
     for n in a.horizons:
         base = {"prediction_horizon": n, "control_horizon": min(5, n)}
         if a.today:
-            settings.append(("nmpc", "today: compiled, 3 iterations", {**base, **TODAY_SETTING}))
+            settings.append(("nmpc", TODAY_LABEL, {**base, **TODAY_SETTING}))
             continue
         settings += [
             ("nmpc", "default: compiled, 2 iterations", {**base, **DEFAULT}),
@@ -281,7 +282,7 @@ def main() -> None:
         if n in TODAY:
             med, _, cmed, cp95, rtf, rtf_cpu, _ = TODAY[n]
             print(
-                f"N={n}: default against today's: median solve CPU {f['cpu_median_ms']:.2f} / "
+                f"N={n}: default against before: median solve CPU {f['cpu_median_ms']:.2f} / "
                 f"{cmed:.2f} ms, CPU p95 {f['cpu_p95_ms']:.2f} / {cp95:.2f} ms, real-time "
                 f"factor {f['realtime_factor']:.0f} / {rtf:.0f} (CPU {f['rtf_cpu']:.0f} / "
                 f"{rtf_cpu:.0f})"
