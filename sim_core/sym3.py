@@ -7,7 +7,8 @@ import numpy as np
 SYM3 = ("xx", "yy", "zz", "xy", "xz", "yz")  # a symmetric 3×3 matrix by its six entries
 
 
-_ROWS, _COLS = (0, 1, 2, 0, 0, 1), (0, 1, 2, 1, 2, 2)  # the entries of SYM3
+# the entries of SYM3 (index arrays: numpy turns index tuples into arrays on every call)
+_ROWS, _COLS = np.array((0, 1, 2, 0, 0, 1)), np.array((0, 1, 2, 1, 2, 2))
 
 
 def sym3_parts(m: np.ndarray) -> np.ndarray:
