@@ -8,7 +8,6 @@ tangent clamped to +z (straight down, tangent to the vertical pilot hole) and na
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from sim_core.planning.path import ReferencePath
 
@@ -46,6 +45,8 @@ def spline_path(
         bc: object = ((1, np.array([0.0, 0.0, 1.0])), (2, np.zeros(3)))
     else:
         bc = "natural"
+    from scipy.interpolate import CubicSpline  # a slow import (~0.4 s): only for a spline path
+
     cs = CubicSpline(u, pts, axis=0, bc_type=bc)
 
     grid = _grid_with_knots(u, samples)
