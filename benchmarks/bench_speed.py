@@ -1,7 +1,7 @@
 """Speed of a full S3 run (PID + EKF, dt = 0.1 s): simulated seconds per CPU second of one
-core, and the per-tick cost of each stage of the loop — the pure path (the plant calls
-`model.derivative`, the EKF its CasADi function, every Frame built), the compiled path (the
-numba kernels of the plant and the EKF, when numba is installed) and the compiled path headless
+core, and the per-tick cost of each stage of the loop — the pure path (the plant's tick as
+plain Python, the EKF its CasADi function, every Frame built), the compiled path (the numba
+kernels of the plant's tick and the EKF, when numba is installed) and the compiled path headless
 (`Twin.run(headless=True)`: no rig-floor guidance refresh, no shadow model, no Frames for ticks
 without events; the same summary), side by side and measured in the same process, so the
 ratios compare like with like on a shared machine.
