@@ -35,27 +35,27 @@ SUBCOMMAND_IMPORTS = {
     "serve": "import server.app",
 }
 
-#: this script's figures (wall s, CPU s) for the code before the time series was written
-#: concurrently and the flattening made faster (commit 300530a), S3 noisy seed 1, `--repeat 4
-#: --before <its checkout>` on the two shared cores (load average 2.4-3.9); printed beside
+#: this script's figures (wall s, CPU s) for the code before the time series went by columns
+#: to polars and the run stopped importing scipy.stats (22dfc9f), S3 noisy seed 1, `--repeat 3
+#: --before <its checkout>` on the two shared cores (load average 0.1-2); printed beside
 #: today's when `--before` is not given
 BEFORE: dict[str, tuple[float, float | None]] = {
-    "python -c pass": (0.037, 0.036),
-    "drilltwin --help": (0.1, 0.097),
-    "imports of `run` (over python)": (0.918, 0.915),
-    "imports of `serve` (over python)": (1.879, 1.303),
-    "run (plots): imports": (1.101, 0.775),
-    "run (plots): scenario + twin": (0.776, 0.49),
-    "run (plots): the run": (3.025, 2.06),
-    "run (plots): writing": (5.25, 3.655),
-    "run (plots): besides the run": (7.127, 4.92),
-    "run (no plots): imports": (1.54, 0.76),
-    "run (no plots): scenario + twin": (0.733, 0.467),
-    "run (no plots): the run": (2.728, 1.768),
-    "run (no plots): writing": (6.204, 3.385),
-    "run (no plots): besides the run": (8.477, 4.613),
-    "drilltwin run, whole process": (11.273, 7.007),
-    "  of which besides Twin.run": (8.424, None),
+    "python -c pass": (0.109, 0.108),
+    "drilltwin --help": (0.319, 0.285),
+    "imports of `run` (over python)": (1.899, 2.292),
+    "imports of `serve` (over python)": (4.411, 4.801),
+    "run (plots): imports": (2.624, 3.093),
+    "run (plots): scenario + twin": (1.921, 1.124),
+    "run (plots): the run": (7.881, 8.216),
+    "run (plots): writing": (9.821, 10.483),
+    "run (plots): besides the run": (14.365, 14.7),
+    "run (no plots): imports": (1.666, 1.987),
+    "run (no plots): scenario + twin": (1.034, 1.171),
+    "run (no plots): the run": (6.886, 5.304),
+    "run (no plots): writing": (9.698, 10.743),
+    "run (no plots): besides the run": (12.398, 13.9),
+    "drilltwin run, whole process": (22.913, 27.905),
+    "  of which besides Twin.run": (14.16, None),
 }
 
 _STAGES = """
