@@ -147,7 +147,20 @@ class CompiledSQPData:
         self._hc = get("h").reshape(nz, nz)
         self._gc = get("g")
         self._ac_t = get("a").reshape(nz, nb)
-        self._qb = [get(k) for k in ("lba", "uba", "lbx", "ubx")]
+        qb = [get(k) for k in ("lba", "uba", "lbx", "ubx")]
+        lay = self.layout
+        # the kernels' arguments, bound once (w: the residuals' input, written per call)
+        self._qp_args = (
+            self.arg("w"), self._x0, self._rop, self._hs, n, c, lay["substeps"],
+            self.arg("theta"), self._r, self._jr, self._colind, self._row, lay["w_band"],
+            lay["reg"], lay["slack_reg"], self._lbg, self._ubg, self._lbw, self._ubw, self._g,
+            self._a, self._b, self._hc, self._gc, self._ac_t, self._band0, self.views["tx"],
+            self._t0, self._grad, self._jr_z, self._r_t, *qb,
+        )  # fmt: skip
+        self._step_args = (
+            n, self._a, self._g, self._lbg, self._ubg, self.views["tx"], self._t0, self._jr,
+            self._colind, self._row, self._jr_z, self._r_t, self._grad, lay["reg"],
+        )  # fmt: skip
 
     def set_params(self, p: np.ndarray, theta: np.ndarray) -> None:
         """The solve's parameters (p as `StepData.vector`, theta = `param_vector`)."""
@@ -162,25 +175,14 @@ class CompiledSQPData:
 
     def qp_data(self, w: np.ndarray) -> float:
         """The condensed QP at w written into the QP's inputs (`bind_qp`); returns f(w)."""
-        lay = self.layout
-        self.arg("w")[:] = w
+        self._qp_args[0][:] = w
         self._res()
-        return self.kern.qp_data(
-            w, self._x0, self._rop, self._hs, lay["n"], lay["c"], lay["substeps"],
-            self.arg("theta"), self._r, self._jr, self._colind, self._row, lay["w_band"],
-            lay["reg"], lay["slack_reg"], self._lbg, self._ubg, self._lbw, self._ubw, self._g,
-            self._a, self._b, self._hc, self._gc, self._ac_t, self._band0, self.views["tx"],
-            self._t0, self._grad, self._jr_z, self._r_t, *self._qb,
-        )  # fmt: skip
+        return self.kern.qp_data(*self._qp_args)
 
     def step(self, dz: np.ndarray, lam_band: np.ndarray, dw: np.ndarray):
         """After the QP's solution (dz, λ_band): dw (written), and (max |λ|, ∇f·dw, ‖g's
         violation‖₁) at the last `qp_data`'s w."""
-        return self.kern.step_multiplier(
-            self.layout["n"], self._a, self._g, self._lbg, self._ubg, self.views["tx"],
-            self._t0, self._jr, self._colind, self._row, self._jr_z, self._r_t, self._grad,
-            self.layout["reg"], dz, lam_band, dw, self._lam,
-        )  # fmt: skip
+        return self.kern.step_multiplier(*self._step_args, dz, lam_band, dw, self._lam)
 
     def __call__(self) -> list[np.ndarray]:
         """The outputs at the args' (w, p, theta), as the pure Function's up to f."""
@@ -229,20 +231,20 @@ class CompiledMerit:
         self._g = np.zeros(N_STATES * n + 2 * n)
         self._f = np.zeros(1)
         self._lbg, self._ubg = bounds[2], bounds[3]
+        self._phi_args = (
+            self._w, self._x0, self._rop, self._hs, n, layout["c"], layout["substeps"],
+            self.arg("theta"), self._r, layout["w_band"], layout["slack_reg"], self._g,
+            self._lbg, self._ubg,
+        )  # fmt: skip
 
     set_params = CompiledSQPData.set_params
     _sync = CompiledSQPData._sync
 
     def phi(self, w: np.ndarray, mu: float) -> float:
         """The ℓ1 merit f(w) + μ·‖violation of g(w)‖₁."""
-        lay = self.layout
         self._w[:] = w
         self._res()
-        return self.kern.merit_phi(
-            w, self._x0, self._rop, self._hs, lay["n"], lay["c"], lay["substeps"],
-            self.arg("theta"), self._r, lay["w_band"], lay["slack_reg"], self._g, self._lbg,
-            self._ubg, mu,
-        )  # fmt: skip
+        return self.kern.merit_phi(*self._phi_args, mu)
 
     def __call__(self) -> list[np.ndarray]:
         """(f, g) at the args' (w, p, theta), as the pure `nmpc_merit`."""
