@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
+from sim_core._ball_points import POINTS_B64
 from sim_core.sym3 import sym3_parts
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(96)
@@ -71,8 +72,6 @@ def ball_points_source() -> str:
 @functools.cache
 def ball_points() -> np.ndarray:
     """`draw_ball_points()`, read-only, from the generated `_ball_points` (no scipy.stats)."""
-    from sim_core._ball_points import POINTS_B64
-
     pts = np.frombuffer(base64.b64decode(POINTS_B64), dtype="<f8").reshape(BALL_POINTS, 3)
     return pts.astype(float, copy=False)
 

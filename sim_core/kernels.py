@@ -19,7 +19,8 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from sim_core import _euler_kernel
+from sim_core import _euler_kernel, model
+from sim_core import plant_step as ps
 from sim_core.model import N_STATES, ModelParams, derivative
 
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParams))
@@ -172,20 +173,18 @@ def plant_kernel() -> Callable | None:
         import numba
         from numba.extending import register_jitable
 
-        from sim_core import model, plant_step
-
         for fn in (
             _euler_kernel.euler_step,
             model.hoist_speed_m_s,
             model.load_cell_wob,
-            plant_step.slew,
-            plant_step.rop_and_torque,
+            ps.slew,
+            ps.rop_and_torque,
         ):
             register_jitable(fn)
-        kern = numba.njit(cache=True)(plant_step.plant_step)
+        kern = numba.njit(cache=True)(ps.plant_step)
         if not _plant_probe_agrees(kern):
             # a stale or unreadable cache: emptied, compiled afresh (and cached again)
-            kern = numba.njit(cache=True)(plant_step.plant_step)
+            kern = numba.njit(cache=True)(ps.plant_step)
             kern._cache.flush()
             kern = kern if _plant_probe_agrees(kern) else None
         _JITTED["plant"] = kern
@@ -202,8 +201,6 @@ def _plant_probe_agrees(kern: Callable) -> bool:
 
 
 def _plant_probe(kern: Callable) -> bool:
-    from sim_core import plant_step as ps
-
     rng = np.random.default_rng(7)
     theta = rng.uniform(0.1, 1.0, N_MODEL_PARAMS)
     c = rng.uniform(0.1, 1.0, ps.N_CONST)

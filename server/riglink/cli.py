@@ -11,7 +11,6 @@ interrupted (SIGINT/SIGTERM) or `--duration` seconds have passed.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import signal
 import socket
@@ -169,6 +168,8 @@ def main(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
+
+    import asyncio  # the event loop only when emulating (not for --help)
 
     async def go() -> None:
         loop = asyncio.get_running_loop()
