@@ -121,8 +121,9 @@ def rot_i_body(phi: float, theta: float, psi: float) -> np.ndarray:
 
 def norm(v: np.ndarray) -> float:
     """Length of a vector (1-D array): `np.linalg.norm`'s number (it is √(v·v) too) without
-    its overhead, for the loop."""
-    return math.sqrt(float(v @ v))
+    its overhead, for the loop. `v.dot(v)` is `v @ v`'s number (both are numpy's DOUBLE_dot,
+    BLAS's ddot) at two thirds of its cost."""
+    return math.sqrt(float(v.dot(v)))
 
 
 # ----------------------------------------------------------------------------- angles
