@@ -135,16 +135,19 @@ def test_serve_mirrors_the_emulated_rig(protocol, tmp_path):
             assert t_back is not None and t_back <= 10.0, t_back
             recording = st["status"]["recording"]
             n_back = st["status"]["tick"]
+            samples_back = st["status"]["recorder"]["samples"]
             # the Frames after the reconnect are being committed: kill -9 in mid-stream, once
             # the recording holds well over 100 ticks of fresh samples (the outage's ticks
-            # repeat the last one; a fast machine gets here after few ticks)
+            # repeat the last one; a fast machine gets here after few ticks, and on a slow one
+            # the rig sends fewer samples than the twin ticks, so both are counted)
             _, st = wait_until(
                 lambda: (
                     (s := _get(base + "/api/state"))
                     and s["status"]["recorder"]["frames"] > n_back + 150
+                    and s["status"]["recorder"]["samples"] > samples_back + 150
                     and s
                 ),
-                60,
+                90,
             )
             assert st is not None
             t_kill = time.time()
