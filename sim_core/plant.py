@@ -30,19 +30,20 @@ from sim_core.model import ModelParams, ParamStore, as_store, load_cell_wob
 from sim_core.normal_draws import NormalDraws
 from sim_core.plant_step import (
     DT,
+    FLAGS,
     HM_ACCEL,
     HM_LIMIT,
     JAMMED,
     N_CONST,
     N_STATE,
     NOISY,
-    ON_BOTTOM,
     P_HM,
     ROP_NOMINAL,
     ROP_THESIS,
     SD_OMEGA,
     SD_POS,
     SPINUP,
+    STATE_FIELDS,
     TD_ACCEL,
     TD_LIMIT,
     TORQUE_NOMINAL,
@@ -77,22 +78,6 @@ class PlantState:
     jammed: bool
     on_bottom: bool
     motor_ready: bool
-
-
-# the plant's scalars, in `plant_step`'s order (flags as 0.0/1.0 there)
-_STATE_FIELDS = (
-    "t",
-    "td_rpm",
-    "hm_rpm",
-    "motor_on_time",
-    "p_hm",
-    "l_drilled",
-    "rop",
-    "torque",
-    "td_angle",
-    "jammed",
-    "on_bottom",
-)
 
 
 class Plant:
@@ -147,15 +132,13 @@ class Plant:
         self._read_state()
 
     def _read_state(self) -> None:
-        """The plant's scalars as attributes (floats and bools) from `_s`."""
-        v = self._s.tolist()
-        (self.t, self.td_rpm, self.hm_rpm, self.motor_on_time, self.p_hm, self.l_drilled) = v[:6]
-        self.rop, self.torque, self.td_angle = v[6:9]
-        self.jammed, self.on_bottom = v[JAMMED] != 0.0, v[ON_BOTTOM] != 0.0
+        """The plant's scalars as attributes (floats, and bools for the flags) from `_s`."""
+        for k, v in zip(STATE_FIELDS, self._s.tolist(), strict=True):
+            setattr(self, k, v != 0.0 if k in FLAGS else v)
 
     def _write_state(self) -> None:
         """`_s` from the attributes (after they were set from outside the tick)."""
-        self._s[:] = [float(getattr(self, k)) for k in _STATE_FIELDS]
+        self._s[:] = [float(getattr(self, k)) for k in STATE_FIELDS]
 
     @property
     def params(self) -> ModelParams:

@@ -23,11 +23,25 @@ from sim_core._euler_kernel import euler_step
 from sim_core.model import hoist_speed_m_s, load_cell_wob
 from sim_core.units import RPM_TO_RAD_S
 
-# the plant's scalars in `s`
-T, TD_RPM, HM_RPM, MOTOR_ON_TIME, P_HM, L_DRILLED, ROP, TORQUE, TD_ANGLE, JAMMED, ON_BOTTOM = range(
-    11
+# the plant's scalars in `s`, by the names `Plant` gives them (flags as 0.0/1.0 here)
+STATE_FIELDS = (
+    "t",
+    "td_rpm",
+    "hm_rpm",
+    "motor_on_time",
+    "p_hm",
+    "l_drilled",
+    "rop",
+    "torque",
+    "td_angle",
+    "jammed",
+    "on_bottom",
 )
-N_STATE = 11
+T, TD_RPM, HM_RPM, MOTOR_ON_TIME, P_HM, L_DRILLED, ROP, TORQUE, TD_ANGLE, JAMMED, ON_BOTTOM = range(
+    len(STATE_FIELDS)
+)
+N_STATE = len(STATE_FIELDS)
+FLAGS = frozenset(("jammed", "on_bottom"))
 # the run's constants in `c`: dt; the rig's speed and acceleration limits; the downhole motor's
 # spin-up; process noise on (1.0) and its σ per step on the Euler-rate and position channels;
 # the ROP model (1.0: the thesis's constant ROP) with its nominal ROP, reference WOB, WOB
