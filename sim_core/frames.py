@@ -45,6 +45,11 @@ def control_to_inertial(p_c: np.ndarray) -> np.ndarray:
     return np.stack([-p[..., 2], p[..., 1], p[..., 0]], axis=-1)
 
 
+def control_to_inertial_xyz(x_c: float, y_c: float, z_c: float) -> tuple[float, float, float]:
+    """`control_to_inertial` of one point as three floats (for scalar math in the loop)."""
+    return (-z_c, y_c, x_c)
+
+
 # ----------------------------------------------------------------------------- rotations
 def bit_direction_ic(phi, theta, psi, alpha, ops: SimpleNamespace = MATH):
     """Unit bit direction in {Ic}: Rz(ψ)·Ry(θ)·Rx(φ)·Ry(α)·e1 (thesis eq. 6.16, 6.20–6.22).

@@ -18,6 +18,11 @@ class ScenarioEvents:
     def reset(self) -> None:
         self.fired: set[int] = set()
 
+    @property
+    def pending(self) -> bool:
+        """Some event has not fired yet (the loop asks `due` only then)."""
+        return len(self.fired) < len(self.events)
+
     def due(self, t_s: float, depth_m: float, mode: Mode) -> list[Event]:
         """Events due now: `at_time_s` reached, or `at_depth_m` (bit TVD in {I}, m) reached
         while drilling."""

@@ -29,7 +29,7 @@ from enum import StrEnum
 
 from sim_core.config import OperationConfig
 from sim_core.estimation import Estimate
-from sim_core.frames import control_to_inertial
+from sim_core.frames import control_to_inertial_xyz
 from sim_core.mechanics import DrillStringLimits, horizontal_displacement_m
 from sim_core.sensors import Measurement
 from sim_core.units import m_s_to_cm_min
@@ -171,17 +171,21 @@ class Supervisor:
             self._entry_pending = False
         op = self.op
         mode = self.mode
-        elapsed = t - self.mode_start_s
 
-        if mode == Mode.TAG_ROCK:
-            if m.wob_n > op.t_tag_n:
-                self._next(t, f"tagged rock: WOB {m.wob_n:.1f} N > {op.t_tag_n:.0f} N")
+        # the drilling modes first: they are most of the ticks, and each `Mode.X` looked up
+        # costs ~0.2 µs on Python 3.11 (EnumType.__getattr__); the tuples' `in` does not
+        if mode in DRILLING_MODES:
+            self._check_drilling(t, m, est)
         elif mode in HOISTING_MODES:
             if m.hm_pos_m <= self.hoist_target_m:
                 if mode == Mode.VERTICAL_TERMINATE:
                     self.phase = "directional"
                 self._next(t, f"hoisted to {m.hm_pos_m:.3f} m")
+        elif mode == Mode.TAG_ROCK:
+            if m.wob_n > op.t_tag_n:
+                self._next(t, f"tagged rock: WOB {m.wob_n:.1f} N > {op.t_tag_n:.0f} N")
         elif mode == Mode.INITIALIZE:
+            elapsed = t - self.mode_start_s
             td_ok = self.phase == "directional" or abs(m.td_rpm - self.td_vertical_rpm) <= max(
                 1.0, 0.05 * abs(self.td_vertical_rpm)
             )
@@ -198,9 +202,7 @@ class Supervisor:
                 self.orient_ok_since = None
         elif mode == Mode.SURVEY:
             self._survey(t, m)
-        elif mode in DRILLING_MODES:
-            self._check_drilling(t, m, est)
-        if self.mode != Mode.SURVEY:
+        if self.survey_stage is not None and self.mode != Mode.SURVEY:
             self.survey_stage = None
         return self.mode
 
@@ -257,7 +259,7 @@ class Supervisor:
         horizontal displacement → safety sequence; True if one tripped."""
         if self.drillstring is None:
             return False
-        h = horizontal_displacement_m(control_to_inertial(est.x[0:3]))
+        h = horizontal_displacement_m(control_to_inertial_xyz(*est.x[0:3].tolist()))
         check = self.drillstring.exceeded(m.wob_n, m.td_torque_nm, h)
         if check is None:
             return False
@@ -267,7 +269,8 @@ class Supervisor:
     def _check_drilling(self, t: float, m: Measurement, est: Estimate) -> None:
         op = self.op
         depth = est.x[0]  # TVD of the bit in {I} is x_c
-        if self.mode == Mode.VERTICAL_DRILLING and depth >= op.pilot_depth_m:
+        vertical = self.mode == Mode.VERTICAL_DRILLING  # else directional (called in both only)
+        if vertical and depth >= op.pilot_depth_m:
             self.queue = [
                 Mode.ORIENT_BIT,
                 Mode.TAG_ROCK,
@@ -282,7 +285,7 @@ class Supervisor:
             else:
                 self._go(t, Mode.VERTICAL_TERMINATE, reason)
             return
-        if self.mode == Mode.DIRECTIONAL_DRILLING and depth >= self.final_depth_m:
+        if not vertical and depth >= self.final_depth_m:
             reason = f"bit at {depth:.4f} m ≥ last target depth {self.final_depth_m:.4f} m"
             if self.next_survey_md is not None and op.survey_at_td:
                 self.queue = [Mode.DIRECTIONAL_TERMINATE, Mode.FINISHED]
@@ -291,7 +294,7 @@ class Supervisor:
                 self.queue = [Mode.FINISHED]
                 self._go(t, Mode.DIRECTIONAL_TERMINATE, reason)
             return
-        if self._survey_due(est):
+        if self.next_survey_md is not None and self._survey_due(est):
             self.queue = [self.mode] + self.queue
             self._go(
                 t,

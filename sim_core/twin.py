@@ -141,17 +141,24 @@ class Twin:
     @property
     def terminated(self) -> bool:
         """The operation ended (FINISHED or ABORTED)."""
-        return self.supervisor.mode in END_MODES
+        return self._ends()[0]
 
     @property
     def truncated(self) -> bool:
         """The scenario's time limit came before the end."""
-        return not self.terminated and self.t >= self.sc.max_sim_time_s
+        return self._ends()[1]
 
     @property
     def done(self) -> bool:
         """Terminated or truncated."""
-        return self.terminated or self.truncated
+        terminated, truncated = self._ends()
+        return terminated or truncated
+
+    def _ends(self) -> tuple[bool, bool]:
+        """(terminated, truncated) now: the one test behind the properties (the tick asks it
+        once)."""
+        terminated = self.supervisor.mode in END_MODES
+        return terminated, not terminated and self.t >= self.sc.max_sim_time_s
 
     # ------------------------------------------------------------------ rig-floor actions
     def jam(self) -> None:
@@ -187,18 +194,20 @@ class Twin:
         if not headless:
             self.rig_floor.update(self.tick, est, fix, self.surveys.log)
             shadow = self._shadow(m, est, out.command)
-        self._fire_events(float((est if truth is None else truth).x[0]))
+        if self.events.pending:  # most runs have none (or none left)
+            self._fire_events(float((est if truth is None else truth).x[0]))
         self.meas = self.source.step(out.command)
         self.t = self.meas.t_s
         self.tick += 1
         news = len(sup.transitions) != self._n_transitions  # since the last Frame
         events = booked is not None or passed or out.fallback or news
-        if headless and not events and not self.done:
+        terminated, truncated = self._ends()
+        if headless and not (events or terminated or truncated):
             return None, fix
         # what the Frame reads is as it was before the source stepped (stepping the source
         # and the scenario's events change none of it); it tells how the run stands after
         frame = self._frame(m, est, fix, mode, out, want, truth, booked, passed, shadow)
-        frame.terminated, frame.truncated = self.terminated, self.truncated
+        frame.terminated, frame.truncated = terminated, truncated
         self.last_frame = frame
         return frame, fix
 
@@ -343,16 +352,19 @@ class Twin:
         wall0 = time.perf_counter()
         record = RunRecorder(self.info)
         last_report = -1e9
-        while not self.done:
+        done = self.done
+        while not done:
             f, fix = self._tick(headless)
-            if f is None:
+            if f is None:  # headless, a tick without events: never the last one (`_tick`)
                 record.add_positions(fix.bit_i, fix.true_bit_i)
             else:
                 record.add(f)
-            t, mode = (self.t, self.supervisor.mode.value) if f is None else (f.t_s, f.mode)
-            if progress is not None and t - last_report >= 10.0:
-                last_report = t
-                progress(t, mode)
+                done = f.terminated or f.truncated  # `self.done` as the tick left it
+            if progress is not None:
+                t, mode = (self.t, self.supervisor.mode.value) if f is None else (f.t_s, f.mode)
+                if t - last_report >= 10.0:
+                    last_report = t
+                    progress(t, mode)
         return record.result(time.perf_counter() - wall0)
 
 

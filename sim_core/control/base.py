@@ -41,7 +41,7 @@ class ControlContext:
     path: ReferencePath | None = None  # the reference path the tracker follows
 
 
-@dataclass
+@dataclass(slots=True)  # one a tick: slots make it cheaper to build
 class ControlOutput:
     command: Command
     slide_fraction: float = 1.0  # share of MD spent sliding (1: always sliding)

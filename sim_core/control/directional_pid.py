@@ -72,8 +72,9 @@ class DirectionalPID:
             self.reset()
         cfg = self.cfg
         dls_req, phi_r = ctx.dls_required_rad_m, ctx.phi_ref
-        phi = ctx.est.x[3]
-        f = 1.0 if cfg.steering == "thesis" else min(1.0, dls_req / self.params.dls_rad_m)
+        # a float: the array element's number, with scalar arithmetic's cost rather than numpy's
+        phi = float(ctx.est.x[3])
+        f = 1.0 if cfg.steering == "thesis" else min(1.0, dls_req / self.store.params.dls_rad_m)
         if phi_r is None:  # nothing to build towards: hold the tool face, rotate
             phi_r = phi
             f = 0.0 if cfg.steering != "thesis" else 1.0

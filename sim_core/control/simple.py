@@ -58,7 +58,7 @@ class WOBController:
             self.wob_rate += dt / (0.5 + dt) * (raw - self.wob_rate)
         self.prev_wob = wob_n
         err = wob_ref_n - wob_n
-        ff = self.params.k_wc_n_m * rop_m_s - self.kd * self.wob_rate
+        ff = self.store.params.k_wc_n_m * rop_m_s - self.kd * self.wob_rate
         v = self.pid.step(err, dt, rate=0.0, freeze=not on_bottom) + ff
         u = v / self.g
         limit = self.pid.hi / self.g if on_bottom else approach_rpm
@@ -125,8 +125,11 @@ class SimpleOperations:
             self.reset()
         op = self.op
         mode = ctx.mode
-        phi = ctx.est.x[3]
-        if mode == Mode.TAG_ROCK:
+        # vertical drilling first: most of the ticks here, and each `Mode.X` looked up costs
+        # ~0.2 µs on Python 3.11 (EnumType.__getattr__)
+        if mode == Mode.VERTICAL_DRILLING:
+            cmd = Command(op.td_vertical_rpm, self.hold_wob(ctx, op.wob_ref_n), True)
+        elif mode == Mode.TAG_ROCK:
             cmd = Command(0.0, self.hold_wob(ctx, op.t_tag_n + 5.0), False)
         elif mode == Mode.HOIST_UP or mode == Mode.VERTICAL_TERMINATE:
             cmd = Command(0.0, self.hoist(ctx, op.hoist_speed_rpm), False)
@@ -136,13 +139,16 @@ class SimpleOperations:
             if ctx.phase == "vertical":
                 cmd = Command(op.td_vertical_rpm, 0.0, True)
             else:
-                ref = phi if ctx.phi_ref is None else ctx.phi_ref
-                cmd = Command(self.orient.step(ref, phi, ctx.dt_s), 0.0, True)
-        elif mode == Mode.VERTICAL_DRILLING:
-            cmd = Command(op.td_vertical_rpm, self.hold_wob(ctx, op.wob_ref_n), True)
+                cmd = Command(self._orient(ctx), 0.0, True)
         elif mode == Mode.ORIENT_BIT:
-            ref = phi if ctx.phi_ref is None else ctx.phi_ref
-            cmd = Command(self.orient.step(ref, phi, ctx.dt_s), 0.0, False)
+            cmd = Command(self._orient(ctx), 0.0, False)
         else:  # FINISHED, ABORTED, SURVEY hold still
             cmd = Command(0.0, 0.0, False)
         return ControlOutput(cmd, slide_fraction=0.0, sliding=False)
+
+    def _orient(self, ctx: ControlContext) -> float:
+        """TD command (RPM) turning the tool face onto the reference (held where it is
+        without one)."""
+        phi = float(ctx.est.x[3])  # a float: the element's number, at scalar arithmetic's cost
+        ref = phi if ctx.phi_ref is None else ctx.phi_ref
+        return self.orient.step(ref, phi, ctx.dt_s)
