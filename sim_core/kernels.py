@@ -19,7 +19,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from sim_core import _euler_kernel, model
+from sim_core import _euler_kernel, imu_reading, model
 from sim_core import plant_step as ps
 from sim_core.model import N_STATES, ModelParams, derivative
 
@@ -159,48 +159,58 @@ def jitted(name: str, fn: Callable) -> Callable | None:
     return _JITTED[name]
 
 
-def plant_kernel() -> Callable | None:
-    """`plant_step.plant_step` compiled by numba (the model's functions it calls compiled with
-    it), or None when numba is unavailable or switched off.
+def checked_kernel(
+    name: str, fn: Callable, calls: tuple[Callable, ...], probe: Callable[[Callable], bool]
+) -> Callable | None:
+    """`fn` (plain Python over numbers) compiled by numba with the functions it `calls`, or None
+    when numba is unavailable or switched off.
 
-    numba's disk cache is keyed to `plant_step.py` alone, not to the generated Euler kernel or
-    `model` that it calls, so a cached kernel is probed once a process against the plain Python
-    function: one that does not give the same numbers bit for bit (or fails to load) is
-    compiled afresh into an emptied cache (and, were it still unequal, not used)."""
+    numba's disk cache is keyed to `fn`'s own file, not to the files of what it calls, so a
+    cached kernel is checked once a process by `probe(kernel)` (True: it gives `fn`'s numbers
+    bit for bit): one that does not (or fails to load) is compiled afresh into an emptied cache
+    (and, were it still unequal, not used)."""
     if not jit_available():
         return None
-    if "plant" not in _JITTED:
+    if name not in _JITTED:
         import numba
         from numba.extending import register_jitable
 
-        for fn in (
-            _euler_kernel.euler_step,
-            model.hoist_speed_m_s,
-            model.load_cell_wob,
-            ps.slew,
-            ps.rop_and_torque,
-        ):
-            register_jitable(fn)
-        kern = numba.njit(cache=True)(ps.plant_step)
-        if not _plant_probe_agrees(kern):
+        for called in calls:
+            register_jitable(called)
+        kern = numba.njit(cache=True)(fn)
+        if not _agrees(probe, kern):
             # a stale or unreadable cache: emptied, compiled afresh (and cached again)
-            kern = numba.njit(cache=True)(ps.plant_step)
+            kern = numba.njit(cache=True)(fn)
             kern._cache.flush()
-            kern = kern if _plant_probe_agrees(kern) else None
-        _JITTED["plant"] = kern
-    return _JITTED["plant"]
+            kern = kern if _agrees(probe, kern) else None
+        _JITTED[name] = kern
+    return _JITTED[name]
 
 
-def _plant_probe_agrees(kern: Callable) -> bool:
-    """The compiled plant tick gives the plain function's numbers on a drilling probe state
-    (False too when it cannot run: e.g. a disk cache written by other code fails to load)."""
+def _agrees(probe: Callable[[Callable], bool], kern: Callable) -> bool:
+    """The probe's verdict, False too when the kernel cannot run (e.g. a disk cache written by
+    other code fails to load)."""
     try:
-        return _plant_probe(kern)
+        return probe(kern)
     except Exception:  # noqa: BLE001 - any failure of a cached kernel means: compile afresh
         return False
 
 
+def plant_kernel() -> Callable | None:
+    """`plant_step.plant_step` compiled by numba (the model's functions it calls compiled with
+    it), or None when numba is unavailable or switched off (see `checked_kernel`)."""
+    calls = (
+        _euler_kernel.euler_step,
+        model.hoist_speed_m_s,
+        model.load_cell_wob,
+        ps.slew,
+        ps.rop_and_torque,
+    )
+    return checked_kernel("plant", ps.plant_step, calls, _plant_probe)
+
+
 def _plant_probe(kern: Callable) -> bool:
+    """The compiled plant tick gives the plain function's numbers on a drilling probe state."""
     rng = np.random.default_rng(7)
     theta = rng.uniform(0.1, 1.0, N_MODEL_PARAMS)
     c = rng.uniform(0.1, 1.0, ps.N_CONST)
@@ -219,6 +229,28 @@ def _plant_probe(kern: Callable) -> bool:
         out.append((s, x, k))
     (sa, xa, ka), (sb, xb, kb) = out
     return ka == kb == 6 and np.array_equal(sa, sb) and np.array_equal(xa, xb)
+
+
+def imu_kernel() -> Callable | None:
+    """`imu_reading.thesis_reading` compiled by numba, or None when numba is unavailable or
+    switched off (see `checked_kernel`)."""
+    calls = (imu_reading.tilt_vector, imu_reading.tilt_angles)
+    return checked_kernel("imu", imu_reading.thesis_reading, calls, _imu_probe)
+
+
+def _imu_probe(kern: Callable) -> bool:
+    """The compiled IMU reading gives the plain function's numbers on random attitudes."""
+    rng = np.random.default_rng(11)
+    normals = rng.normal(size=4 * 64)
+    bias = rng.normal(0.0, 0.01, 3)
+    k_plain = k_kern = 0
+    for att in rng.uniform(-1.5, 1.5, (64, 3)).tolist():
+        args = (0.002, 0.01, 0.003)
+        *a, k_plain = imu_reading.thesis_reading(*att, bias.tolist(), *args, normals, k_plain)
+        *b, k_kern = kern(*att, bias, *args, normals, k_kern)
+        if a != b or k_plain != k_kern:
+            return False
+    return True
 
 
 def euler_kernel() -> Callable | None:

@@ -13,8 +13,9 @@ BLOCK = 3072
 
 
 class NormalDraws:
-    """The standard normals of `rng` in order: `take(n)` as floats, or `ahead(n)` as an array and
-    the index of the next unused one (for a kernel that takes them; `advance` moves past them)."""
+    """The standard normals of `rng` in order: `take(n)` as floats, or `ahead(n)` as an array (or
+    `ahead_floats(n)` as a list) and the index of the next unused one (for a kernel that takes
+    them; `advance` moves past them)."""
 
     def __init__(self, rng: np.random.Generator, block: int = BLOCK) -> None:
         self.rng = rng
@@ -32,6 +33,11 @@ class NormalDraws:
             self._list = self.values.tolist()
             self.k = 0
         return self.values, self.k
+
+    def ahead_floats(self, n: int) -> tuple[list[float], int]:
+        """As `ahead`, the draws as a list of floats (which plain Python indexes faster)."""
+        _, k = self.ahead(n)
+        return self._list, k
 
     def advance(self, k: int) -> None:
         """The draws before index `k` are used."""

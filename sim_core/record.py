@@ -45,6 +45,7 @@ class RunInfo:
     source: str = "simulation"
     plant_kernel: str | None = None  # the simulated plant's Euler step: "numba" or "python"
     estimator_kernel: str | None = None  # the EKF step: "numba", "casadi" or "filterpy"
+    imu_kernel: str | None = None  # the simulated thesis-mode IMU's reading: "numba", "python"
     # the directional controller's solver path: "numba" (the NMPC's compiled kernels) or
     # "casadi" (the pure path); None for a controller without one (the PID)
     controller_kernel: str | None = None
@@ -144,6 +145,7 @@ class RunRecorder:
             "source": info.source,
             "plant_kernel": info.plant_kernel,
             "estimator_kernel": info.estimator_kernel,
+            "imu_kernel": info.imu_kernel,
             "controller_kernel": info.controller_kernel,
             "seed": info.seed,
             "controller": sc.controller.kind,

@@ -25,6 +25,8 @@ import numpy as np
 from sim_core.backend import MATH
 from sim_core.config import NoiseConfig
 from sim_core.frames import inertial_to_control, rot_ic_body
+from sim_core.imu_reading import thesis_reading, tilt_angles, tilt_vector
+from sim_core.kernels import imu_kernel
 from sim_core.normal_draws import NormalDraws
 
 LOAD_CELL_FULL_SCALE_N = 2500.0  # ±10 V ↔ ±2500 N
@@ -42,38 +44,24 @@ def gravity_tilt_angles(phi, theta, psi, bias_xyz, ops=MATH):
     g_b = R_Ic_bodyᵀ·e1 (gravity along +x_c); with a = g_b + b and v = Rx(φ)·a,
     θ_m = atan2(v_z, v_x) and ψ_m = −asin(v_y/|v|) (since Rx(φ)·g_b = (cθcψ, −sψ, sθcψ)).
     `bias_xyz` is a 3-sequence (bias plus noise, g units). Written for math or CasADi (`ops`),
-    so the EKF's measurement function is this same expression.
+    so the EKF's measurement function is this same expression (`imu_reading.tilt_vector`).
     """
-    sf, cf = ops.sin(phi), ops.cos(phi)
-    st, ct = ops.sin(theta), ops.cos(theta)
-    sp, cp = ops.sin(psi), ops.cos(psi)
-    # g_b = Rᵀe1 = first row of R = (cψcθ, cψsθsφ − sψcφ, cψsθcφ + sψsφ)
-    gx = cp * ct + bias_xyz[0]
-    gy = cp * st * sf - sp * cf + bias_xyz[1]
-    gz = cp * st * cf + sp * sf + bias_xyz[2]
-    vx = gx
-    vy = cf * gy - sf * gz
-    vz = sf * gy + cf * gz
-    norm = ops.sqrt(vx * vx + vy * vy + vz * vz)
-    theta_m = _atan2(vz, vx, ops)
-    psi_m = -_asin(vy / norm, ops)
-    return theta_m, psi_m
-
-
-def _atan2(y, x, ops):
     if ops is MATH:
-        return math.atan2(y, x)
+        return tilt_angles(phi, theta, psi, bias_xyz[0], bias_xyz[1], bias_xyz[2])
     import casadi as ca
 
-    return ca.atan2(y, x)
-
-
-def _asin(v, ops):
-    if ops is MATH:
-        return math.asin(max(-1.0, min(1.0, v)))
-    import casadi as ca
-
-    return ca.asin(v)
+    vx, vy, vz = tilt_vector(
+        ops.sin(phi),
+        ops.cos(phi),
+        ops.sin(theta),
+        ops.cos(theta),
+        ops.sin(psi),
+        ops.cos(psi),
+        bias_xyz[0],
+        bias_xyz[1],
+        bias_xyz[2],
+    )
+    return ca.atan2(vz, vx), -ca.asin(vy / ops.sqrt(vx * vx + vy * vy + vz * vz))
 
 
 def euler_from_rotation(r: np.ndarray) -> tuple[float, float, float]:
@@ -148,7 +136,7 @@ class Measurement:
 class IMU:
     """Downhole IMU in either mode; biases drawn once at construction from `rng`."""
 
-    def __init__(self, cfg: NoiseConfig, rng: np.random.Generator):
+    def __init__(self, cfg: NoiseConfig, rng: np.random.Generator, fast: bool = True):
         self.cfg = cfg
         self.rng = rng
         signs = rng.choice([-1.0, 1.0], size=9) if cfg.random_bias_direction else np.ones(9)
@@ -158,9 +146,17 @@ class IMU:
         self.mag_ref_c = magnetic_reference_c(cfg.magnetic_dip_deg, cfg.magnetic_declination_deg)
         self.grav_ref_c = GRAVITY_REF_C
         self._last_phi = 0.0
-        # thesis mode reads the biases as floats (scalar math beats numpy on three numbers)
-        self._acc_bias = [float(b) for b in self.acc_bias]
+        # thesis mode: one call of `imu_reading.thesis_reading`, compiled by numba (arrays in)
+        # or plain Python (floats in: scalar math beats numpy on three numbers)
+        kern = imu_kernel() if fast and cfg.imu_mode == "thesis" else None
+        self._thesis = thesis_reading if kern is None else kern
+        self.kernel = "python" if kern is None else "numba"  # the thesis mode's reading
+        self._acc_bias = (
+            [float(b) for b in self.acc_bias] if kern is None else np.array(self.acc_bias, float)
+        )
         self._roll_bias = float(self.mag_bias[0])
+        self._acc_noise, self._mag_noise = float(cfg.acc_noise), float(cfg.mag_noise)
+        self._n_draws = 3 * (cfg.acc_noise > 0) + (cfg.mag_noise > 0)
         self._draws = NormalDraws(rng)  # thesis mode's noise, after the biases' draws
 
     def read(self, phi: float, theta: float, psi: float, omega_b: np.ndarray | None):
@@ -169,15 +165,21 @@ class IMU:
         c = self.cfg
         rng = self.rng
         if c.imu_mode == "thesis":
-            # normal(0, σ) = 0 + σ·z: the accelerometer's 3 draws, then the roll's
-            b = self._acc_bias
-            if c.acc_noise > 0:
-                z = self._draws.take(3)
-                b = [bi + (0.0 + c.acc_noise * zi) for bi, zi in zip(b, z, strict=True)]
-            th, ps = gravity_tilt_angles(phi, theta, psi, b)
-            ph = phi + self._roll_bias
-            if c.mag_noise > 0:
-                ph += 0.0 + c.mag_noise * self._draws.take(1)[0]
+            draws = self._draws
+            n = self._n_draws
+            z, k = draws.ahead(n) if self.kernel == "numba" else draws.ahead_floats(n)
+            ph, th, ps, k = self._thesis(
+                phi,
+                theta,
+                psi,
+                self._acc_bias,
+                self._roll_bias,
+                self._acc_noise,
+                self._mag_noise,
+                z,
+                k,
+            )
+            draws.advance(k)
             return ph, th, ps, None, None, None
         r = rot_ic_body(phi, theta, psi)
         acc = r.T @ self.grav_ref_c + self.acc_bias + rng.normal(0.0, c.acc_noise or 0.0, 3)

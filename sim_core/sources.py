@@ -14,6 +14,7 @@ import numpy as np
 
 from sim_core.config import Scenario
 from sim_core.model import ModelParams, ParamStore, as_store
+from sim_core.normal_draws import NormalDraws
 from sim_core.plant import Command, Plant, PlantState
 from sim_core.sensors import IMU, Measurement
 from sim_core.units import RPM_TO_RAD_S
@@ -41,6 +42,11 @@ class SimulatedRig:
         self.plant = Plant(self.sc, np.random.default_rng(plant_seq), self.store)
         self.imu = IMU(self.sc.noise, np.random.default_rng(imu_seq))
         self.rng = np.random.default_rng(meas_seq)
+        self._draws = NormalDraws(self.rng)  # the noise of the WOB, encoder and torque readings
+        nz = self.sc.noise
+        self._n_draws = sum(
+            s > 0 for s in (nz.wob_noise_n, nz.encoder_noise_m, nz.td_torque_noise_nm)
+        )
         return self._measure()
 
     def step(self, command: Command) -> Measurement:
@@ -66,12 +72,13 @@ class SimulatedRig:
         if nz.imu_mode != "thesis":
             omega_b = np.array([RPM_TO_RAD_S * p.td_rpm, self.params.dls_rad_m * p.rop, 0.0])
         ph, th, ps, acc, mag, gyro = self.imu.read(phi, theta, psi, omega_b)
-        rng = self.rng
+        # normal(0, σ) = 0 + σ·z, in the order WOB, encoder, torque (those with σ > 0)
+        z = iter(self._draws.take(self._n_draws))
         if nz.wob_noise_n > 0:
-            wob += rng.normal(0.0, nz.wob_noise_n)
-        hm_pos = p.p_hm + (rng.normal(0.0, nz.encoder_noise_m) if nz.encoder_noise_m > 0 else 0.0)
+            wob += 0.0 + nz.wob_noise_n * next(z)
+        hm_pos = p.p_hm + (0.0 + nz.encoder_noise_m * next(z) if nz.encoder_noise_m > 0 else 0.0)
         torque = p.torque + (
-            rng.normal(0.0, nz.td_torque_noise_nm) if nz.td_torque_noise_nm > 0 else 0.0
+            0.0 + nz.td_torque_noise_nm * next(z) if nz.td_torque_noise_nm > 0 else 0.0
         )
         return Measurement(
             t_s=p.t,

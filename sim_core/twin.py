@@ -79,6 +79,7 @@ class Twin:
             sensor_offset_m=sensor_offset_m(scenario),
             source="simulation" if source is None else getattr(source, "name", "connected rig"),
             plant_kernel=getattr(plant, "kernel", None),
+            imu_kernel=_imu_kernel(self.source),
         )
         op = scenario.operation
         self.estimator = EKFEstimator(
@@ -354,6 +355,12 @@ class Twin:
                 last_report = t
                 progress(t, mode)
         return record.result(time.perf_counter() - wall0)
+
+
+def _imu_kernel(source: Source) -> str | None:
+    """Which path reads a simulated thesis-mode IMU ("numba" or "python"); None otherwise."""
+    imu = getattr(source, "imu", None)
+    return imu.kernel if imu is not None and imu.cfg.imu_mode == "thesis" else None
 
 
 def truth_record(truth: PlantState, bit_i: np.ndarray) -> TruthRecord:

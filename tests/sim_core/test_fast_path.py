@@ -41,8 +41,12 @@ def test_fast_and_pure_runs_have_the_same_scores(monkeypatch):
     sf = Twin(_load("s3-competition-noisy"), seed=5).run(headless=True).summary
     monkeypatch.setenv(kernels.JIT_ENV, "0")
     sp = Twin(_load("s3-competition-noisy"), seed=5).run(headless=True).summary
-    assert (sf["plant_kernel"], sf["estimator_kernel"]) == ("numba", "numba")
-    assert (sp["plant_kernel"], sp["estimator_kernel"]) == ("python", "casadi")
+    assert (sf["plant_kernel"], sf["estimator_kernel"], sf["imu_kernel"]) == ("numba",) * 3
+    assert (sp["plant_kernel"], sp["estimator_kernel"], sp["imu_kernel"]) == (
+        "python",
+        "casadi",
+        "python",
+    )
     for key in ("score_actual", "score_estimated", "target_errors_actual", "transitions"):
         assert sf[key] == sp[key], key
 
@@ -55,3 +59,4 @@ def test_pure_path_runs_and_is_reported_when_numba_is_missing(monkeypatch):
         tw.step()
     assert (tw.source.plant.kernel, tw.estimator.kernel) == ("python", "casadi")
     assert (tw.info.plant_kernel, tw.info.estimator_kernel) == ("python", "casadi")
+    assert tw.info.imu_kernel == tw.source.imu.kernel == "python"

@@ -73,14 +73,14 @@ def test_ekf_kernel_switched_off_or_missing_leaves_the_casadi_step(monkeypatch):
 def test_plant_kernel_is_probed_against_the_plain_tick():
     pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
     kern = kernels.plant_kernel()
-    assert kern is not None and kernels._plant_probe_agrees(kern)
+    assert kern is not None and kernels._agrees(kernels._plant_probe, kern)
 
     def off_by_rounding(s, x, *rest):
         k = kern(s, x, *rest)
         rest[-1][0] = np.nextafter(rest[-1][0], np.inf)  # x_out: one ulp off
         return k
 
-    assert not kernels._plant_probe_agrees(off_by_rounding)
+    assert not kernels._agrees(kernels._plant_probe, off_by_rounding)
 
 
 def test_plant_kernel_that_fails_to_load_is_compiled_afresh(monkeypatch):
@@ -97,3 +97,24 @@ def test_plant_kernel_that_fails_to_load_is_compiled_afresh(monkeypatch):
     monkeypatch.delitem(kernels._JITTED, "plant", raising=False)
     kern = kernels.plant_kernel()
     assert kern is not None and len(calls) == 2 and calls[1] is kern
+
+
+def test_imu_kernel_is_probed_against_the_plain_reading():
+    pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
+    kern = kernels.imu_kernel()
+    assert kern is not None and kernels._agrees(kernels._imu_probe, kern)
+
+    def off_by_rounding(*args):
+        ph, th, ps, k = kern(*args)
+        return ph, np.nextafter(th, np.inf), ps, k
+
+    assert not kernels._agrees(kernels._imu_probe, off_by_rounding)
+    assert not kernels._agrees(kernels._imu_probe, lambda *a: kern(*a)[:3] + (0,))
+
+
+def test_imu_kernel_switched_off_or_missing_is_none(monkeypatch):
+    monkeypatch.setenv(kernels.JIT_ENV, "0")
+    assert kernels.imu_kernel() is None
+    monkeypatch.delenv(kernels.JIT_ENV)
+    monkeypatch.setitem(sys.modules, "numba", None)
+    assert kernels.imu_kernel() is None

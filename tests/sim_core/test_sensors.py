@@ -5,11 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sim_core.config import NoiseConfig
 from sim_core.frames import rot_ic_body
+from sim_core.kernels import jit_available
 from sim_core.sensors import IMU, euler_from_rotation, gravity_tilt_angles, load_cell_volts, triad
 
 small = st.floats(-0.7, 0.7)
@@ -57,3 +59,23 @@ def test_same_seed_same_readings_other_seed_other_readings():
 
 def test_load_cell_scale():
     assert load_cell_volts(2500.0) == 10.0 and load_cell_volts(-1250.0) == -5.0
+
+
+def test_thesis_imu_fast_and_pure_read_the_same_numbers():
+    if not jit_available():
+        pytest.skip("the compiled path needs numba (extra 'fast') and DRILLTWIN_JIT not 0")
+    cfg = NoiseConfig(acc_noise=0.01, mag_noise=0.02, acc_bias=0.05, mag_bias=0.05)
+    fast, pure = (IMU(cfg, np.random.default_rng(3), fast=f) for f in (True, False))
+    assert (fast.kernel, pure.kernel) == ("numba", "python")
+    attitudes = np.random.default_rng(4).uniform(-1.0, 1.0, (5000, 3)).tolist()
+    got = [(fast.read(*a, None)[:3], pure.read(*a, None)[:3]) for a in attitudes]
+    assert all(f == p for f, p in got)  # bit for bit, across block refills of the draws
+    assert len({f for f, _ in got}) == len(got)
+
+
+def test_thesis_imu_reading_equals_the_gravity_tilt_expression():
+    cfg = NoiseConfig(acc_noise=0.0, mag_noise=0.0, acc_bias=0.05, mag_bias=0.03)
+    imu = IMU(cfg, np.random.default_rng(5), fast=False)
+    ph, th, ps = imu.read(0.3, 0.2, -0.1, None)[:3]
+    assert (th, ps) == gravity_tilt_angles(0.3, 0.2, -0.1, imu.acc_bias.tolist())
+    assert ph == 0.3 + float(imu.mag_bias[0])
