@@ -126,6 +126,15 @@ def norm(v: np.ndarray) -> float:
     return math.sqrt(float(v.dot(v)))
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors: `np.cross`'s number (the same products, then the same
+    differences: a₁b₂ − a₂b₁, a₂b₀ − a₀b₂, a₀b₁ − a₁b₀) without the cost of its general
+    version (~85 µs a call on a slow machine, against ~3)."""
+    a0, a1, a2 = np.asarray(a, dtype=float).tolist()
+    b0, b1, b2 = np.asarray(b, dtype=float).tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 # ----------------------------------------------------------------------------- angles
 def wrap_to_pi(a):
     """Wrap angle(s) to [−π, π), rad: a float for a float (Python's % and numpy's give the same

@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sim_core.frames import TWO_PI, bit_direction_i, inclination_azimuth, wrap_to_pi
+from sim_core.frames import TWO_PI, bit_direction_i, cross, inclination_azimuth, norm, wrap_to_pi
 
 
 @dataclass(frozen=True)
@@ -43,27 +43,31 @@ def _vec3(v) -> tuple[float, float, float]:
 
 def arc_to_target(p_i: np.ndarray, t_i: np.ndarray, target_i: np.ndarray) -> Arc:
     """Constant-curvature arc from position `p_i` with unit tangent `t_i` through `target_i`."""
-    # plain floats: this runs in the loop and for every target on every guidance update
-    px, py, pz = _vec3(p_i)
-    tx, ty, tz = _vec3(t_i)
+    dls, bend, arc_len, dist, across, along = _arc(*_vec3(p_i), *_vec3(t_i), *_vec3(target_i))
+    return Arc(dls, np.zeros(3) if bend is None else np.array(bend), arc_len, dist, across, along)
+
+
+def _arc(px, py, pz, tx, ty, tz, qx, qy, qz):
+    """`arc_to_target` over floats: (DLS, the unit bend (3 floats, None when straight), arc
+    length, |d|, |d⊥|, d·t) — plain floats, as this runs in the loop and for every target on
+    every guidance update."""
     n = math.sqrt(tx * tx + ty * ty + tz * tz)
     tx, ty, tz = tx / n, ty / n, tz / n
-    qx, qy, qz = _vec3(target_i)
     dx, dy, dz = qx - px, qy - py, qz - pz
     along = dx * tx + dy * ty + dz * tz
     ex, ey, ez = dx - along * tx, dy - along * ty, dz - along * tz
     across = math.sqrt(ex * ex + ey * ey + ez * ez)
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     if dist < 1e-12:
-        return Arc(0.0, np.zeros(3), 0.0, 0.0, 0.0, 0.0)
+        return 0.0, None, 0.0, 0.0, 0.0, 0.0
     dls = 2.0 * across / dist**2
     if across < 1e-12 * max(dist, 1.0):
         # straight ahead (or straight behind: no finite arc; report a half turn)
         if along >= 0:
-            return Arc(0.0, np.zeros(3), dist, dist, 0.0, along)
-        return Arc(math.inf, np.zeros(3), math.inf, dist, 0.0, along)
+            return 0.0, None, dist, dist, 0.0, along
+        return math.inf, None, math.inf, dist, 0.0, along
     arc_len = 2.0 * math.atan2(across, along) / dls
-    return Arc(dls, np.array([ex / across, ey / across, ez / across]), arc_len, dist, across, along)
+    return dls, (ex / across, ey / across, ez / across), arc_len, dist, across, along
 
 
 # ----------------------------------------------------------------------------- tool face
@@ -73,7 +77,7 @@ DEFAULT_MAGNETIC_BELOW_INC_RAD = math.radians(5.0)
 
 def _unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=float)
-    return v / np.linalg.norm(v)
+    return v / norm(v)  # np.linalg.norm's number (√(v·v)) without its overhead
 
 
 def _wrap_2pi(a: float) -> float:
@@ -112,11 +116,14 @@ def tool_face_gravity(t_i: np.ndarray, dir_i: np.ndarray) -> float:
     so 0 = high side (build), π/2 = right (turn clockwise seen from above), π = low side (drop),
     3π/2 = left. Returns nan when the hole is vertical (no high side) or the bend is along t.
     """
-    tx, ty, tz = _vec3(t_i)
+    return _tool_face_gravity(*_vec3(t_i), *_vec3(dir_i))
+
+
+def _tool_face_gravity(tx, ty, tz, dx, dy, dz) -> float:
+    """`tool_face_gravity` over floats (t need not be unit)."""
     n = math.sqrt(tx * tx + ty * ty + tz * tz)
     tx, ty, tz = tx / n, ty / n, tz / n
     h = _high_side(tx, ty, tz)
-    dx, dy, dz = _vec3(dir_i)
     dt = dx * tx + dy * ty + dz * tz
     dx, dy, dz = dx - dt * tx, dy - dt * ty, dz - dt * tz
     if h is None or math.sqrt(dx * dx + dy * dy + dz * dz) < _EPS:
@@ -134,7 +141,11 @@ def tool_face_magnetic(dir_i: np.ndarray) -> float:
     gravity tool face is undefined. Near vertical it equals the twin's roll φ (φ = 0 bends north,
     φ = π/2 east; SPEC §1). Returns nan when the bend has no horizontal component.
     """
-    dx, dy, dz = _vec3(dir_i)
+    return _tool_face_magnetic(*_vec3(dir_i))
+
+
+def _tool_face_magnetic(dx, dy, dz) -> float:
+    """`tool_face_magnetic` over floats."""
     if math.hypot(dx, dy) < _EPS * max(1.0, math.sqrt(dx * dx + dy * dy + dz * dz)):
         return math.nan
     return _wrap_2pi(math.atan2(dy, dx))
@@ -151,7 +162,7 @@ def bend_direction_from_tool_face(
     t = _unit(t_i)
     if mode == "gravity":
         h = high_side_i(t)
-        return math.cos(tool_face_rad) * h + math.sin(tool_face_rad) * np.cross(t, h)
+        return math.cos(tool_face_rad) * h + math.sin(tool_face_rad) * cross(t, h)
     if mode == "magnetic":
         u = np.array([math.cos(tool_face_rad), math.sin(tool_face_rad), 0.0])
         # n = u + β·e_z with n·t = 0
@@ -254,42 +265,41 @@ def guidance_for_targets(
     targets = np.atleast_2d(np.asarray(targets_i, dtype=float))
     mask = _passed_mask(passed, len(targets))
     inc_hole, _ = inclination_azimuth(t)
+    pt = (*p.tolist(), *t.tolist())
+    pz, bha_dls = pt[2], float(bha_dls_rad_m)
     out: list[TargetGuidance] = []
-    for k, tgt in enumerate(targets):
-        arc = arc_to_target(p, t, tgt)
-        d = tgt - p
-        if arc.distance_m > 0.0:
-            inc_to, az_to = inclination_azimuth(d)
+    for k, (tgt, q) in enumerate(zip(targets, targets.tolist(), strict=True)):
+        dls, bend, arc_len, dist, across, along = _arc(*pt, *q)
+        if dist > 0.0:
+            inc_to, az_to = inclination_azimuth(tgt - p)
         else:
             inc_to, az_to = math.nan, math.nan
-        bend = arc.bend_dir_i
-        if arc.across_m > 0.0 and math.isfinite(arc.dls_rad_m):
-            gtf = tool_face_gravity(t, bend)
-            mtf = tool_face_magnetic(bend)
+        if across > 0.0 and math.isfinite(dls):
+            gtf = _tool_face_gravity(*pt[3:6], *bend)
+            mtf = _tool_face_magnetic(*bend)
         else:
             gtf = mtf = math.nan
         mode = "magnetic" if inc_hole < magnetic_below_inc_rad or math.isnan(gtf) else "gravity"
-        tf = mtf if mode == "magnetic" else gtf
         out.append(
             TargetGuidance(
                 index=k,
-                target_i=(float(tgt[0]), float(tgt[1]), float(tgt[2])),
-                dls_required_rad_m=arc.dls_rad_m,
-                dls_required_deg_m=math.degrees(arc.dls_rad_m),
-                bha_dls_rad_m=float(bha_dls_rad_m),
-                reachable=bool(arc.dls_rad_m <= bha_dls_rad_m * (1.0 + 1e-12)),
-                distance_3d_m=arc.distance_m,
-                distance_across_m=arc.across_m,
-                along_hole_m=arc.along_m,
-                arc_length_m=arc.arc_length_m,
+                target_i=(q[0], q[1], q[2]),
+                dls_required_rad_m=dls,
+                dls_required_deg_m=math.degrees(dls),
+                bha_dls_rad_m=bha_dls,
+                reachable=dls <= bha_dls * (1.0 + 1e-12),
+                distance_3d_m=dist,
+                distance_across_m=across,
+                along_hole_m=along,
+                arc_length_m=arc_len,
                 azimuth_to_target_rad=az_to,
                 inclination_to_target_rad=inc_to,
-                bend_dir_i=(float(bend[0]), float(bend[1]), float(bend[2])),
+                bend_dir_i=(0.0, 0.0, 0.0) if bend is None else bend,
                 tool_face_gravity_rad=gtf,
                 tool_face_magnetic_rad=mtf,
                 tool_face_mode=mode,
-                tool_face_rad=tf,
-                remaining=not (mask[k] or p[2] > tgt[2]),
+                tool_face_rad=mtf if mode == "magnetic" else gtf,
+                remaining=not (mask[k] or pz > q[2]),
             )
         )
     return out
@@ -329,12 +339,13 @@ def position_direction_cov(
 
 
 # ----------------------------------------------------------------------------- uncertainty
-def _dls_and_tool_face(p, t, target, magnetic: bool) -> tuple[float, float]:
-    arc = arc_to_target(p, t, target)
-    if not (arc.across_m > 0.0 and math.isfinite(arc.dls_rad_m)):
-        return arc.dls_rad_m, math.nan
-    tf = tool_face_magnetic(arc.bend_dir_i) if magnetic else tool_face_gravity(t, arc.bend_dir_i)
-    return arc.dls_rad_m, tf
+def _dls_and_tool_face(x: list[float], target: list[float], magnetic: bool) -> tuple[float, float]:
+    """(DLS required, the tool face) of the arc from x = (p, t) (6 floats) through `target`."""
+    dls, bend, _, _, across, _ = _arc(*x, *target)
+    if not (across > 0.0 and math.isfinite(dls)):
+        return dls, math.nan
+    tf = _tool_face_magnetic(*bend) if magnetic else _tool_face_gravity(*x[3:6], *bend)
+    return dls, tf
 
 
 def guidance_std(
@@ -346,19 +357,17 @@ def guidance_std(
     through the guidance's arc (SPEC §9), by central differences: σ² = J·Σ·Jᵀ. The tool face
     is the one `g` says to set (gravity or magnetic); nan where it is undefined.
     """
-    p = np.asarray(p_i, dtype=float)
-    t = np.asarray(t_i, dtype=float)
-    tgt = np.asarray(g.target_i, dtype=float)
+    x0 = [*_vec3(p_i), *_vec3(t_i)]
+    tgt = [float(c) for c in g.target_i]
     magnetic = g.tool_face_mode == "magnetic"
-    x0 = np.concatenate([p, t])
     jac = np.zeros((2, 6))
     for j in range(6):
         h = 1e-6 if j < 3 else 1e-7
-        xp, xm = x0.copy(), x0.copy()
+        xp, xm = list(x0), list(x0)
         xp[j] += h
         xm[j] -= h
-        dp, tp = _dls_and_tool_face(xp[0:3], xp[3:6], tgt, magnetic)
-        dm, tm = _dls_and_tool_face(xm[0:3], xm[3:6], tgt, magnetic)
+        dp, tp = _dls_and_tool_face(xp, tgt, magnetic)
+        dm, tm = _dls_and_tool_face(xm, tgt, magnetic)
         jac[0, j] = (dp - dm) / (2.0 * h)
         jac[1, j] = wrap_to_pi(tp - tm) / (2.0 * h)
     cov = jac @ np.asarray(cov_pt_i, dtype=float) @ jac.T

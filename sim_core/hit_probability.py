@@ -37,6 +37,7 @@ import numpy as np
 from scipy.special import ndtr, ndtri
 
 from sim_core._ball_points import POINTS_B64
+from sim_core.frames import cross, norm
 from sim_core.sym3 import sym3_parts
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(96)
@@ -79,23 +80,35 @@ def ball_points() -> np.ndarray:
 def plane_basis(t_i: np.ndarray) -> np.ndarray:
     """(2, 3): two unit vectors spanning the plane normal to the unit direction `t_i`."""
     t = np.asarray(t_i, dtype=float)
-    t = t / np.linalg.norm(t)
+    t = t / norm(t)
     a = np.array([0.0, 0.0, 1.0]) if abs(t[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
     e1 = a - float(a @ t) * t
-    e1 /= np.linalg.norm(e1)
-    return np.array([e1, np.cross(t, e1)])
+    e1 /= norm(e1)
+    return np.array([e1, cross(t, e1)])
 
 
 def probability_within(mean_2d: np.ndarray, cov_2d: np.ndarray, radius_m: float) -> float:
     """P(|X| ≤ r) for X ~ N(mean, cov) in the plane (m, m²)."""
     if radius_m <= 0.0:
         return 0.0
+    return _within(*_principal(mean_2d, cov_2d), radius_m)
+
+
+def _principal(mean_2d: np.ndarray, cov_2d: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """(σ along the wider principal axis, σ along the other, the mean in those axes) of
+    N(mean, cov) in the plane (m)."""
     w, v = np.linalg.eigh(np.asarray(cov_2d, dtype=float))
     m = v.T @ np.asarray(mean_2d, dtype=float)
     su, sv = (math.sqrt(max(x, 0.0)) for x in w)
     su, sv = max(su, _SIGMA_FLOOR), max(sv, _SIGMA_FLOOR)
     if su < sv:  # integrate across the wider axis
         su, sv, m = sv, su, m[::-1]
+    return su, sv, m
+
+
+def _within(su: float, sv: float, m: np.ndarray, radius_m: float) -> float:
+    """P(|X| ≤ r) for X ~ N(m, diag(su², sv²)) in the plane (m): the Gauss–Legendre quadrature
+    over the wider axis of the normal's integral across the other."""
     r = float(radius_m)
     lo = max(-r, m[0] - 9.0 * su)
     hi = min(r, m[0] + 9.0 * su)
@@ -113,10 +126,19 @@ def probability_within(mean_2d: np.ndarray, cov_2d: np.ndarray, radius_m: float)
 
 def probability_within_ball(mean_3d: np.ndarray, cov_3d: np.ndarray, radius_m: float) -> float:
     """P(|X| ≤ r) for X ~ N(mean, cov) in 3-D (m, m²), over 4096 fixed quasi-random points."""
+    return _fraction_within(_ball_squares(mean_3d, cov_3d), radius_m)
+
+
+def _ball_squares(mean_3d: np.ndarray, cov_3d: np.ndarray) -> np.ndarray:
+    """|x|² (m²) of the 4096 fixed points mapped onto N(mean, cov) in 3-D."""
     w, v = np.linalg.eigh(np.asarray(cov_3d, dtype=float))
     ell = v * np.sqrt(np.clip(w, 0.0, None))
     x = np.asarray(mean_3d, dtype=float) + ball_points() @ ell.T
-    return float(np.mean(np.einsum("ij,ij->i", x, x) <= radius_m**2))
+    return np.einsum("ij,ij->i", x, x)
+
+
+def _fraction_within(squares: np.ndarray, radius_m: float) -> float:
+    return float(np.mean(squares <= radius_m**2))
 
 
 @dataclass(frozen=True)
@@ -136,7 +158,7 @@ class Crossing:
     def miss_m(self) -> float:
         """Forecast miss |c − T|, m."""
         off = self.offset_2d if self.offset_3d is None else self.offset_3d
-        return float(np.linalg.norm(off))
+        return float(norm(off))
 
     @property
     def sigma_m(self) -> float:
@@ -147,8 +169,20 @@ class Crossing:
     def probability(self, radius_m: float) -> float:
         """P(the bit passes within `radius_m` of the target)."""
         if self.offset_3d is not None:
-            return probability_within_ball(self.offset_3d, self.cov_3d, radius_m)
-        return probability_within(self.offset_2d, self.cov_2d, radius_m)
+            return _fraction_within(self._ball_squares, radius_m)
+        if radius_m <= 0.0:
+            return 0.0
+        return _within(*self._principal, radius_m)
+
+    @functools.cached_property
+    def _ball_squares(self) -> np.ndarray:
+        """`_ball_squares` of the 3-D offset at the well's end, once for every radius asked."""
+        return _ball_squares(self.offset_3d, self.cov_3d)
+
+    @functools.cached_property
+    def _principal(self) -> tuple[float, float, np.ndarray]:
+        """`_principal` of the in-plane offset, once for every radius asked."""
+        return _principal(self.offset_2d, self.cov_2d)
 
 
 @dataclass(frozen=True)
@@ -179,13 +213,13 @@ def forecast_crossing(
     """
     p = np.asarray(p_i, dtype=float)
     t = np.asarray(t_i, dtype=float)
-    t = t / np.linalg.norm(t)
+    t = t / norm(t)
     tgt = np.asarray(target_i, dtype=float)
     d = tgt - p
     along = float(d @ t)
     perp = d - along * t
-    across = float(np.linalg.norm(perp))
-    dist = float(np.linalg.norm(d))
+    across = float(norm(perp))
+    dist = float(norm(d))
     if along <= 0.0:  # at or past the target: the straight line's closest approach
         s, kappa, n = 0.0, 0.0, np.zeros(3)
     else:
@@ -209,7 +243,7 @@ def forecast_crossing(
     jac = np.hstack([np.eye(3), a * np.eye(3)])
     cov = jac @ np.asarray(cov_pt_i, dtype=float) @ jac.T
     if b > 0.0 and noise.bend_dir_var_rad2 > 0.0:
-        side = np.cross(t, n)  # a tool-face error turns the bend about t
+        side = cross(t, n)  # a tool-face error turns the bend about t
         cov += noise.bend_dir_var_rad2 * b**2 * np.outer(side, side)
     time_s = s / noise.rop_m_s if noise.rop_m_s > 0.0 else 0.0
     proj = np.eye(3) - np.outer(t_c, t_c)

@@ -24,7 +24,7 @@ import numpy as np
 
 from sim_core.backend import MATH
 from sim_core.config import NoiseConfig
-from sim_core.frames import inertial_to_control, rot_ic_body
+from sim_core.frames import cross, inertial_to_control, norm, rot_ic_body
 from sim_core.imu_reading import thesis_reading, tilt_angles, tilt_vector
 from sim_core.kernels import imu_kernel
 from sim_core.normal_draws import NormalDraws
@@ -76,10 +76,10 @@ def triad(v1_b, v2_b, v1_ref, v2_ref) -> np.ndarray:
     """TRIAD attitude: the rotation R (body → reference) from two vector pairs, v1 primary."""
 
     def frame(a, b):
-        t1 = a / np.linalg.norm(a)
-        t2 = np.cross(a, b)
-        t2 /= np.linalg.norm(t2)
-        return np.column_stack([t1, t2, np.cross(t1, t2)])
+        t1 = a / norm(a)
+        t2 = cross(a, b)
+        t2 /= norm(t2)
+        return np.column_stack([t1, t2, cross(t1, t2)])
 
     return frame(v1_ref, v2_ref) @ frame(v1_b, v2_b).T
 

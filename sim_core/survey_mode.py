@@ -51,7 +51,7 @@ import numpy as np
 from sim_core.config import NoiseConfig, Scenario
 from sim_core.control.base import ControlContext, ControlOutput
 from sim_core.estimation import Estimate
-from sim_core.frames import bit_direction_i, body_axis_i, inclination_azimuth
+from sim_core.frames import bit_direction_i, body_axis_i, cross, inclination_azimuth, norm
 from sim_core.guidance import (
     DEFAULT_MAGNETIC_BELOW_INC_RAD,
     TargetGuidance,
@@ -487,14 +487,14 @@ class SurveyLog:
         elif len(stations) >= 2:
             t0 = stations[-2].tangent_i
             k = float(dls_rad_m(stations[-2:])[0])
-            axis = np.cross(t0, t1)
-            na = float(np.linalg.norm(axis))
+            axis = cross(t0, t1)
+            na = norm(axis)
             if na < 1e-12 or not math.isfinite(k):
                 t2 = t1
             else:
                 axis /= na
                 ang = k * ds
-                t2 = t1 * math.cos(ang) + np.cross(axis, t1) * math.sin(ang)
+                t2 = t1 * math.cos(ang) + cross(axis, t1) * math.sin(ang)
         else:
             t2 = t1
         inc, az = inclination_azimuth(t2)

@@ -13,6 +13,7 @@ from sim_core.frames import (
     bit_direction_i_xyz,
     bit_direction_ic,
     control_to_inertial,
+    cross,
     inclination_azimuth,
     inertial_to_control,
     norm,
@@ -91,3 +92,13 @@ def test_the_loops_scalar_forms_give_numpys_numbers(v, a, phi, theta, psi, alpha
         np.array(bit_direction_i_xyz(phi, theta, psi, alpha)),
         bit_direction_i(phi, theta, psi, alpha),
     )
+
+
+@settings(max_examples=300)
+@given(vec, vec)
+def test_cross_gives_numpys_numbers(a, b):
+    x, y = np.array(a, dtype=float), np.array(b, dtype=float)
+    got = cross(x, y)
+    assert got.shape == (3,) and got.dtype == np.float64
+    assert np.array_equal(got, np.cross(x, y))  # bit for bit
+    assert np.array_equal(cross(list(a), tuple(b)), np.cross(x, y))
