@@ -38,7 +38,7 @@ from server.scene_nodes import segments as _segments
 from server.session import ActionResult, invalid
 from sim_core.config import ScenarioError, load_scenario
 from sim_core.control import available_controllers as controllers_available
-from sim_core.frames import rot_i_body, rot_y
+from sim_core.frames import norm, rot_i_body, rot_y
 from sim_core.planning import PATH_BUILDERS
 from sim_core.record import RunInfo, RunRecorder
 from sim_core.supervisor import Mode
@@ -115,7 +115,7 @@ class GrowingPath:
         self.nodes, self.tail, self.tail_node, self.n_points = [], [], None, 0
 
     def add(self, p: np.ndarray) -> None:
-        if self.tail and float(np.linalg.norm(p - self.tail[-1])) < PATH_STEP_M:
+        if self.tail and norm(p - self.tail[-1]) < PATH_STEP_M:
             return
         self.tail.append(np.asarray(p, dtype=float))
         self.n_points += 1

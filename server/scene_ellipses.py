@@ -94,9 +94,11 @@ class UncertaintyView:
         """Redraw what changed: the target ellipses from `frame.hits` (a Frame or None), the
         survey stations' from the run's survey log (the record's)."""
         if frame is not None and frame.hits is not self._hits:
+            drawn = {h.index: h for h in self._hits or ()}
             self._hits = frame.hits
             for h in frame.hits:
-                self._draw_target(h)
+                if h != drawn.get(h.index):  # a passed target's final forecast stays as drawn
+                    self._draw_target(h)
         self._draw_stations(survey_log)
 
     def _draw_target(self, hit) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -91,6 +92,12 @@ def test_a_run_draws_an_ellipse_at_every_target_and_survey_station(surveyed_run)
         before = [view.targets[0][0], view.stations[0]]
         view.update(last, log)
         assert [view.targets[0][0], view.stations[0]] == before
+        # a new forecast list: only the targets whose forecast changed are redrawn
+        changed = dataclasses.replace(last.hits[1], probability=last.hits[1].probability / 2)
+        nodes = {k: v[0] for k, v in view.targets.items()}
+        view.update(dataclasses.replace(last, hits=[last.hits[0], changed, last.hits[2]]), log)
+        assert [view.targets[k][0] is nodes[k] for k in (0, 1, 2)] == [True, False, True]
+        assert f"{100 * changed.probability:.0f} %" in view.targets[1][1].text
         view.new_run(res.info)
         assert view.targets == {} and view.stations == []
     finally:
