@@ -176,6 +176,21 @@ def body_axis_i(theta: float, psi: float) -> np.ndarray:
     return np.array([-d[2], d[1], d[0]])
 
 
+def _rz_ry(theta: float, psi: float) -> np.ndarray:
+    """Rz(ψ)·Ry(θ) written out: `rot_z(psi) @ rot_y(theta)` to the bit (each entry is one
+    product or copy, the other terms of its sum exact zeros; `+ 0.0` turns a −0.0 into the
+    +0.0 that such a sum gives)."""
+    c, s = math.cos(psi), math.sin(psi)
+    ct, st = math.cos(theta), math.sin(theta)
+    return np.array(
+        [
+            [c * ct, -s + 0.0, c * st + 0.0],
+            [s * ct + 0.0, c, s * st + 0.0],
+            [-st + 0.0, 0.0, ct],
+        ]
+    )
+
+
 def roll_for_bend_direction(theta: float, psi: float, n_c: np.ndarray) -> float:
     """Roll φ (rad, in (−π, π]) that points the bend towards direction `n_c` given in {Ic}.
 
@@ -183,8 +198,7 @@ def roll_for_bend_direction(theta: float, psi: float, n_c: np.ndarray) -> float:
     (a, b) the body y, z components of R0ᵀ·n_c, φ = atan2(a, −b). Near vertical this is the
     thesis's φ_r = −atan2(−e_y, −e_z) (eq. 6.34). Returns nan when n_c is along the BHA axis.
     """
-    r0 = rot_z(psi) @ rot_y(theta)
-    v = r0.T @ np.asarray(n_c, dtype=float)
+    v = _rz_ry(theta, psi).T @ np.asarray(n_c, dtype=float)
     a, b = v[1], v[2]
     if math.hypot(a, b) < 1e-15:
         return float("nan")

@@ -16,7 +16,7 @@ z down, m).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import FrozenInstanceError
 
 import numpy as np
 
@@ -36,19 +36,24 @@ class HoleDirection:
     `update_attitude` feeds the bit direction of an attitude (φ, θ, ψ in {Ic}) with the step's
     MD increment; `update` feeds a bit position and uses its increment. The memory is three
     floats (elementwise scalar math, the same numbers as numpy's: the loop calls this twice a
-    tick).
+    tick); its unit vector is worked out when first read after the hole grew.
     """
 
     def __init__(self, memory_m: float = TANGENT_MEMORY_M) -> None:
         self.memory = memory_m
         self._v = (0.0, 0.0, memory_m)
         self._last = (0.0, 0.0, 0.0)
-        self._unit = self._normalised()
+        self._unit: np.ndarray | None = None
 
     @property
     def v(self) -> np.ndarray:
         """The memory (3,) in {I}, m (its direction is the hole's)."""
         return np.array(self._v)
+
+    @property
+    def memory_i(self) -> tuple[float, float, float]:
+        """The memory in {I} as three floats, m (`unit_of` gives its direction)."""
+        return self._v
 
     @property
     def last_i(self) -> np.ndarray:
@@ -65,40 +70,92 @@ class HoleDirection:
             dx, dy, dz = d.tolist()
             self._v = (vx * e + dx, vy * e + dy, vz * e + dz)
             self._last = tuple(float(c) for c in bit_i)
-            self._unit = self._normalised()
-        return self._unit
+            self._unit = None
+        return self.unit
 
     def update_attitude(
         self, phi: float, theta: float, psi: float, alpha_rad: float, md_increment_m: float
     ) -> np.ndarray:
         """Feed the attitude ({Ic}, rad) and the MD drilled this step (m); returns the unit
         (the same array until the hole grows: do not modify it)."""
+        self.feed_attitude(phi, theta, psi, alpha_rad, md_increment_m)
+        return self.unit
+
+    def feed_attitude(
+        self, phi: float, theta: float, psi: float, alpha_rad: float, md_increment_m: float
+    ) -> None:
+        """`update_attitude` without working out the unit (for a direction seldom read)."""
         if md_increment_m > 0.0:
             dx, dy, dz = bit_direction_i_xyz(phi, theta, psi, alpha_rad)
             e = math.exp(-md_increment_m / self.memory)
             vx, vy, vz = self._v
             inc = md_increment_m
             self._v = (vx * e + inc * dx, vy * e + inc * dy, vz * e + inc * dz)
-            self._unit = self._normalised()
-        return self._unit
-
-    def _normalised(self) -> np.ndarray:
-        v = np.array(self._v)
-        return v / norm(v)  # numpy's dot (its rounding), as the memory always had
+            self._unit = None
 
     @property
     def unit(self) -> np.ndarray:
+        """The unit hole direction (3,) in {I} (shared until the hole grows: read-only use)."""
+        if self._unit is None:
+            self._unit = unit_of(self._v)
         return self._unit
 
 
-@dataclass(frozen=True, slots=True)
+def unit_of(memory_i: tuple[float, float, float]) -> np.ndarray:
+    """The unit vector (3,) along a hole-direction memory (three floats in {I})."""
+    v = np.array(memory_i)
+    return v / norm(v)  # numpy's dot (its rounding), as the memory always had
+
+
 class Fix:
-    """One tick's navigation: the estimated bit and hole direction, and the true ones."""
+    """One tick's navigation, read-only: the estimated bit and hole direction, and the true
+    ones (simulation; None beside a real rig). All in {I}, m (directions unit).
+
+    The true hole direction may be given as the true hole's memory (`true_memory_i`, three
+    floats): it is then worked out on first read (most ticks nobody reads it).
+    """
+
+    __slots__ = ("bit_i", "tangent_i", "true_bit_i", "_true_tangent_i", "_true_memory_i")
 
     bit_i: np.ndarray
     tangent_i: np.ndarray
-    true_bit_i: np.ndarray | None = None
-    true_tangent_i: np.ndarray | None = None
+    true_bit_i: np.ndarray | None
+
+    def __init__(
+        self,
+        bit_i: np.ndarray,
+        tangent_i: np.ndarray,
+        true_bit_i: np.ndarray | None = None,
+        true_tangent_i: np.ndarray | None = None,
+        *,
+        true_memory_i: tuple[float, float, float] | None = None,
+    ) -> None:
+        put = object.__setattr__
+        put(self, "bit_i", bit_i)
+        put(self, "tangent_i", tangent_i)
+        put(self, "true_bit_i", true_bit_i)
+        put(self, "_true_tangent_i", true_tangent_i)
+        put(self, "_true_memory_i", true_memory_i)
+
+    @property
+    def true_tangent_i(self) -> np.ndarray | None:
+        """The true hole direction (3,) in {I}, None without a truth."""
+        if self._true_tangent_i is None and self._true_memory_i is not None:
+            object.__setattr__(self, "_true_tangent_i", unit_of(self._true_memory_i))
+        return self._true_tangent_i
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __reduce__(self) -> tuple:
+        # copies and pickles without the __setattr__ above
+        return (Fix, (self.bit_i, self.tangent_i, self.true_bit_i, self.true_tangent_i))
+
+    def __repr__(self) -> str:
+        return (
+            f"Fix(bit_i={self.bit_i!r}, tangent_i={self.tangent_i!r}, "
+            f"true_bit_i={self.true_bit_i!r}, true_tangent_i={self.true_tangent_i!r})"
+        )
 
 
 class Navigation:
@@ -130,13 +187,13 @@ class Navigation:
             return Fix(bit_i, tangent_i)
         t0, t1, t2, t_phi, t_theta, t_psi = truth.x[0:6].tolist()
         true_bit = np.array([-t2, t1, t0])
-        if attitude:
-            inc = truth.l_drilled_m - self._true_md
-            true_t = self.true_hole.update_attitude(*self._true_att, alpha, inc)
-            self._true_md, self._true_att = truth.l_drilled_m, (t_phi, t_theta, t_psi)
-        else:
-            true_t = self.true_hole.update(true_bit)
-        return Fix(bit_i, tangent_i, true_bit, true_t)
+        if not attitude:
+            return Fix(bit_i, tangent_i, true_bit, self.true_hole.update(true_bit))
+        inc = truth.l_drilled_m - self._true_md
+        self.true_hole.feed_attitude(*self._true_att, alpha, inc)
+        self._true_md, self._true_att = truth.l_drilled_m, (t_phi, t_theta, t_psi)
+        # the true direction is read by the rig-floor guidance only: worked out when it is
+        return Fix(bit_i, tangent_i, true_bit, true_memory_i=self.true_hole.memory_i)
 
 
 def position_direction_cov(est: Estimate, alpha_rad: float) -> np.ndarray | None:

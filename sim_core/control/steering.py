@@ -72,7 +72,8 @@ class Steering:
         last = self._last
         if last.phi_ref is None:
             return last
-        phi_ref = unwrap_near(last.phi_ref, est.x[3])
+        # the roll as a float: rounding a numpy scalar costs ~20× a float's (the same integer)
+        phi_ref = unwrap_near(last.phi_ref, float(est.x[3]))
         out = self._out
         if out is None or out.track is not last.track or out.phi_ref != phi_ref:
             # a new Demand only when the reference or its turn changes (a frozen record: the

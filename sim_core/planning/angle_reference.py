@@ -27,9 +27,9 @@ def tool_face_reference(
     bit_c, ref_c: bit position and reference point in {Ic} (m).
     Returns phi_now when the error has no part across the BHA axis (eq. 6.34, first case).
     """
-    e = np.asarray(ref_c, dtype=float).reshape(3) - np.asarray(bit_c, dtype=float).reshape(3)
+    e = np.subtract(ref_c, bit_c, dtype=float).reshape(3)
     axis = np.array(body_axis_ic(theta, psi), dtype=float)
-    e_perp = e - float(e @ axis) * axis
+    e_perp = e - float(e.dot(axis)) * axis  # .dot: `@`'s number (numpy's one dot) at less cost
     if norm(e_perp) <= E_PERP_EPS_M:
         return float(phi_now)
     phi_r = roll_for_bend_direction(theta, psi, e_perp)

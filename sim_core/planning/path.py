@@ -61,14 +61,19 @@ class ReferencePath:
         # per-path constants of the queries the loop makes (the same numbers, worked out once)
         seg = p[1:] - p[:-1]
         seg_len = s[1:] - s[:-1]
-        for a in (seg, seg_len):
+        seg_len2 = seg_len**2
+        for a in (seg, seg_len2):
             a.setflags(write=False)
         object.__setattr__(self, "_seg", seg)
-        object.__setattr__(self, "_seg_len", seg_len)
-        object.__setattr__(self, "_seg_len2", seg_len**2)
-        object.__setattr__(self, "_s_list", s.tolist())
+        object.__setattr__(self, "_seg_len2", seg_len2)
         object.__setattr__(self, "_length", float(s[-1]))
         object.__setattr__(self, "_tangents", {})
+        # the same numbers as Python floats, for the scalar queries (numpy's per-call cost on
+        # one 3-vector or one element is above the arithmetic's)
+        object.__setattr__(self, "_s_list", s.tolist())
+        object.__setattr__(self, "_seg_len_list", seg_len.tolist())
+        object.__setattr__(self, "_p_rows", [tuple(r) for r in p.tolist()])
+        object.__setattr__(self, "_seg_rows", [tuple(r) for r in seg.tolist()])
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -108,7 +113,10 @@ class ReferencePath:
         i = self._segment(sc)
         s0, s1 = self._s_list[i], self._s_list[i + 1]  # type: ignore[attr-defined]
         w = (sc - s0) / (s1 - s0)
-        return self.points_i[i] + w * self._seg[i]  # type: ignore[attr-defined]
+        # points_i[i] + w·seg[i] worked out on floats: the same products and sums
+        px, py, pz = self._p_rows[i]  # type: ignore[attr-defined]
+        dx, dy, dz = self._seg_rows[i]  # type: ignore[attr-defined]
+        return np.array((px + w * dx, py + w * dy, pz + w * dz))
 
     def points_at(self, s: np.ndarray) -> np.ndarray:
         """`point_at` for each arc length of s (k,): points (k, 3) in {I}, the same numbers."""
@@ -160,33 +168,51 @@ class ReferencePath:
         answer stays on the branch near the hint even where the path passes close to itself.
         """
         p = np.asarray(p_i, dtype=float).reshape(3)
-        n_seg = len(self.s_m) - 1
         if s_hint is None:
-            i0, i1 = 0, n_seg
+            i0, i1 = 0, len(self._seg_len_list)  # type: ignore[attr-defined]
+            t = np.minimum(np.maximum(self._segment_t(p, i0, i1), 0.0), 1.0)
         else:
             w = DEFAULT_WINDOW_M if window_m is None else float(window_m)
             lo = min(max(float(s_hint) - max(back_m, 0.0), 0.0), self.length_m)
             hi = min(max(float(s_hint) + max(w, 0.0), lo), self.length_m)
-            # only the segments that overlap [lo, hi]
-            i0 = max(bisect.bisect_right(self._s_list, lo) - 1, 0)  # type: ignore[attr-defined]
-            i1 = min(bisect.bisect_left(self._s_list, hi), n_seg)  # type: ignore[attr-defined]
-            i1 = max(i1, i0 + 1)
+            i0, i1 = self._window(lo, hi)
+            t = self._segment_t(p, i0, i1)
+            t_first, t_last = float(t[0]), float(t[-1])
+            # clip(x, 0, 1) as min(max(x, 0), 1): the same numbers, without np.clip's overhead
+            t = np.minimum(np.maximum(t, 0.0), 1.0)
+            # Only the first segment may start before lo and only the last end after hi; the
+            # ones between lie inside [lo, hi] (their bounds on t are exactly 0 and 1)
+            t[0] = self._clip_to_window(t_first, i0, lo, hi)
+            if i1 - i0 > 1:
+                t[-1] = self._clip_to_window(t_last, i1 - 1, lo, hi)
+        a = self.points_i[i0:i1]
+        r = p - (a + t[:, None] * self._seg[i0:i1])  # type: ignore[attr-defined]
+        k = int(np.einsum("ij,ij->i", r, r).argmin())
+        s0 = self._s_list[i0 + k]  # type: ignore[attr-defined]
+        return s0 + float(t[k]) * self._seg_len_list[i0 + k]  # type: ignore[attr-defined]
+
+    def _window(self, lo: float, hi: float) -> tuple[int, int]:
+        """Indices [i0, i1) of the sample segments that overlap the arc lengths [lo, hi] (m):
+        s_m[i0] <= lo and s_m[i1] >= hi; at least one segment (the last one for lo = L)."""
+        s = self._s_list  # type: ignore[attr-defined]
+        n_seg = len(s) - 1
+        i0 = min(max(bisect.bisect_right(s, lo) - 1, 0), n_seg - 1)
+        i1 = min(bisect.bisect_left(s, hi), n_seg)
+        return i0, max(i1, i0 + 1)
+
+    def _segment_t(self, p: np.ndarray, i0: int, i1: int) -> np.ndarray:
+        """Unclipped parameter t of the foot of `p` on each segment i0 … i1 − 1 (0 at its
+        start, 1 at its end)."""
         a = self.points_i[i0:i1]
         d = self._seg[i0:i1]  # type: ignore[attr-defined]
-        s0 = self.s_m[i0:i1]
-        seg_len = self._seg_len[i0:i1]  # type: ignore[attr-defined]
-        t = np.einsum("ij,ij->i", p - a, d) / self._seg_len2[i0:i1]  # type: ignore[attr-defined]
-        # clip(x, 0, 1) as min(max(x, 0), 1): the same numbers, without np.clip's overhead
-        if s_hint is None:
-            t = np.minimum(np.maximum(t, 0.0), 1.0)
-        else:
-            t_lo = np.minimum(np.maximum((lo - s0) / seg_len, 0.0), 1.0)
-            t_hi = np.minimum(np.maximum((hi - s0) / seg_len, 0.0), 1.0)
-            t = np.minimum(np.maximum(t, t_lo), t_hi)
-        r = p - (a + t[:, None] * d)
-        dist2 = np.einsum("ij,ij->i", r, r)
-        k = int(np.argmin(dist2))
-        return float(s0[k] + t[k] * seg_len[k])
+        return np.einsum("ij,ij->i", p - a, d) / self._seg_len2[i0:i1]  # type: ignore[attr-defined]
+
+    def _clip_to_window(self, t: float, i: int, lo: float, hi: float) -> float:
+        """t on segment i clipped to the part of it inside the arc lengths [lo, hi] (m)."""
+        s0, seg_len = self._s_list[i], self._seg_len_list[i]  # type: ignore[attr-defined]
+        t_lo = min(max((lo - s0) / seg_len, 0.0), 1.0)
+        t_hi = min(max((hi - s0) / seg_len, 0.0), 1.0)
+        return min(max(t, t_lo), t_hi)
 
 
 def _vertex_curvature(p: np.ndarray, s: np.ndarray) -> np.ndarray:

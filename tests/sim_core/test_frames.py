@@ -91,3 +91,18 @@ def test_the_loops_scalar_forms_give_numpys_numbers(v, a, phi, theta, psi, alpha
         np.array(bit_direction_i_xyz(phi, theta, psi, alpha)),
         bit_direction_i(phi, theta, psi, alpha),
     )
+
+
+def test_rz_ry_is_the_matrix_product_to_the_bit():
+    """Rz(ψ)·Ry(θ) written out is `rot_z @ rot_y` to the bit, signs of zeros included (they
+    decide atan2's ±π in `roll_for_bend_direction`)."""
+    from sim_core.frames import _rz_ry, rot_z
+
+    special = [0.0, -0.0, math.pi, -math.pi, math.pi / 2, -math.pi / 2, 1e-300, -1e-310, 2.5]
+    rng = np.random.default_rng(3)
+    angles = special + list(rng.uniform(-4.0, 4.0, 200))
+    for theta in angles:
+        for psi in special + list(rng.uniform(-4.0, 4.0, 5)):
+            got, ref = _rz_ry(theta, psi), rot_z(psi) @ rot_y(theta)
+            assert np.array_equal(got, ref)
+            assert np.array_equal(np.signbit(got), np.signbit(ref))

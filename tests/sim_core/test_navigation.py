@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import numpy as np
+import pytest
 
 from sim_core.frames import bit_direction_i
-from sim_core.navigation import HoleDirection
+from sim_core.navigation import Fix, HoleDirection, unit_of
 
 
 def test_hole_direction_from_a_fixed_attitude_is_the_bit_direction():
@@ -16,3 +20,31 @@ def test_hole_direction_from_a_fixed_attitude_is_the_bit_direction():
     np.testing.assert_allclose(u, bit_direction_i(0.4, 0.2, -0.1, 0.09), atol=1e-3)
     assert hd.update_attitude(3.0, 0.0, 0.0, 0.09, 0.0) is not None  # no MD: unchanged
     np.testing.assert_allclose(hd.unit, u, atol=1e-15)
+
+
+def test_feeding_without_the_unit_gives_the_same_unit_bit_for_bit():
+    """`feed_attitude` (the truth's hole: its unit worked out only when read) is
+    `update_attitude`'s memory and unit, to the bit."""
+    eager, lazy = HoleDirection(), HoleDirection()
+    rng = np.random.default_rng(5)
+    for phi, theta, psi in rng.uniform(-1.0, 1.0, (300, 3)):
+        inc = float(rng.choice([0.0, rng.uniform(0.0, 2e-4)]))
+        u = eager.update_attitude(phi, theta, psi, 0.09, inc)
+        lazy.feed_attitude(phi, theta, psi, 0.09, inc)
+        assert lazy.memory_i == eager.memory_i
+        assert np.array_equal(lazy.unit, u)
+
+
+def test_fix_works_out_the_true_direction_from_the_memory_on_first_read():
+    memory = (0.001, -0.002, 0.0025)
+    bit = np.array([0.1, 0.2, 0.3])
+    fix = Fix(bit, unit_of(memory), bit + 1e-3, true_memory_i=memory)
+    t = fix.true_tangent_i
+    assert np.array_equal(t, np.array(memory) / np.linalg.norm(memory))
+    assert fix.true_tangent_i is t  # worked out once
+    assert Fix(bit, t).true_tangent_i is None and Fix(bit, t).true_bit_i is None
+    with pytest.raises(AttributeError):
+        fix.bit_i = bit  # read-only, as the frozen record it replaced
+    for twin in (copy.deepcopy(fix), pickle.loads(pickle.dumps(fix))):
+        assert np.array_equal(twin.true_tangent_i, t) and np.array_equal(twin.bit_i, bit)
+    assert "true_tangent_i=array" in repr(fix)

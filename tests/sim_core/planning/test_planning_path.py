@@ -102,3 +102,40 @@ def test_queries_on_the_paths_constants_are_the_numbers_worked_out_afresh():
         t = path.tangent_at(q)
         assert np.array_equal(t, d / np.linalg.norm(d))
         assert not t.flags.writeable  # one array per segment: shared, so read-only
+
+
+def _project_every_segment_clipped(path, p, s_hint, window_m, back_m):
+    """The windowed projection as first written: every segment's t clipped to its part of
+    [s_hint − back_m, s_hint + window_m] (the reference the cheaper search is held to; the
+    window [L, L] is the last segment's end)."""
+    lo = min(max(s_hint - back_m, 0.0), path.length_m)
+    hi = min(max(s_hint + window_m, lo), path.length_m)
+    s, pts = path.s_m, path.points_i
+    i0 = min(max(int(np.searchsorted(s, lo, side="right")) - 1, 0), len(s) - 2)
+    i1 = max(min(int(np.searchsorted(s, hi, side="left")), len(s) - 1), i0 + 1)
+    a, d = pts[i0:i1], pts[i0 + 1 : i1 + 1] - pts[i0:i1]
+    s0, seg_len = s[i0:i1], s[i0 + 1 : i1 + 1] - s[i0:i1]
+    t = np.einsum("ij,ij->i", p - a, d) / seg_len**2
+    t_lo = np.minimum(np.maximum((lo - s0) / seg_len, 0.0), 1.0)
+    t_hi = np.minimum(np.maximum((hi - s0) / seg_len, 0.0), 1.0)
+    t = np.minimum(np.maximum(t, t_lo), t_hi)
+    r = p - (a + t[:, None] * d)
+    k = int(np.argmin(np.einsum("ij,ij->i", r, r)))
+    return float(s0[k] + t[k] * seg_len[k])
+
+
+def test_windowed_project_is_every_segment_clipped_to_the_window():
+    """Only the window's end segments are clipped to it (the ones between lie inside): the
+    same arc length, bit for bit, as clipping every segment — near and far from the path, on
+    a ring that passes near itself, hints at the ends, windows shorter than a segment."""
+    rng = np.random.default_rng(7)
+    for path in (_circle(radius=0.5, n=361), _circle(radius=0.2, n=50, turns=1.5), _line()):
+        L = path.length_m
+        for _ in range(400):
+            hint = float(rng.choice([0.0, L, rng.uniform(-0.05, L + 0.05)]))
+            window = float(rng.choice([0.05, 1e-4, rng.uniform(0.0, 0.3)]))
+            back = float(rng.choice([1e-3, 0.0, rng.uniform(0.0, 0.05)]))
+            off = rng.normal(scale=rng.choice([1e-4, 0.05]), size=3)
+            p = path.point_at(rng.uniform(0.0, L)) + off
+            got = path.project(p, s_hint=hint, window_m=window, back_m=back)
+            assert got == _project_every_segment_clipped(path, p, hint, window, back)
