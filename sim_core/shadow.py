@@ -111,14 +111,10 @@ class ShadowModel:
         p = self.plant
         inc_m, az_m = tool_axis_angles(m.imu_theta, m.imu_psi)
         inc_p, az_p = self._predicted_reading(est)
-        res = {
-            "wob": m.wob_n - float(p.x[6]),
-            "inc": inc_m - inc_p,
-            "az": wrap_to_pi(az_m - az_p),
-            "depth": m.hm_pos_m - p.p_hm,
-        }
+        wob_p = float(p.x[6])
+        res = (m.wob_n - wob_p, inc_m - inc_p, wrap_to_pi(az_m - az_p), m.hm_pos_m - p.p_hm)
         means = {}
-        for k, v in res.items():
+        for k, v in zip(SHADOW_SIGNALS, res, strict=True):
             w = self.window[k]
             if math.isfinite(v):
                 w.append(v)
@@ -128,14 +124,14 @@ class ShadowModel:
             td_rpm_in=float(command.td_rpm),
             hm_rpm_in=float(command.hm_rpm),
             since_anchor_s=m.t_s - (self.t_anchor or 0.0),
-            pred_wob_n=float(p.x[6]),
+            pred_wob_n=wob_p,
             pred_inc_rad=inc_p,
             pred_az_rad=az_p,
             pred_depth_m=p.p_hm,
-            res_wob_n=res["wob"],
-            res_inc_rad=res["inc"],
-            res_az_rad=res["az"],
-            res_depth_m=res["depth"],
+            res_wob_n=res[0],
+            res_inc_rad=res[1],
+            res_az_rad=res[2],
+            res_depth_m=res[3],
             mean_wob_n=means["wob"],
             mean_inc_rad=means["inc"],
             mean_az_rad=means["az"],
