@@ -35,8 +35,6 @@ class RigFloorGuidance:
 
     def __init__(self, targets_i: np.ndarray, store: ParamStore, scenario: Scenario | None = None):
         self.targets_i = targets_i
-        self._tvd_of: np.ndarray | None = None  # the targets_i that _tvd was read from
-        self._tvd: list[float] = []
         self.store = store
         hit = None if scenario is None else scenario.hit
         self.radii = (0.01905, 0.01) if hit is None else (hit.scoring_radius_m, hit.user_radius_m)
@@ -80,19 +78,12 @@ class RigFloorGuidance:
 
     def passed(self, t_s: float, est: Estimate, fix: Fix, log: SurveyLog) -> list[TargetPassed]:
         """Targets whose depth the estimated bit passed this tick, with the guidance then."""
-        tvd = self._target_tvd()
         out: list[TargetPassed] = []
-        while self.next_target < len(tvd) and fix.bit_i[2] > tvd[self.next_target]:
+        targets = self.targets_i
+        while self.next_target < len(targets) and fix.bit_i[2] > targets[self.next_target, 2]:
             out.append(self._record(self.next_target, t_s, est, fix, log))
             self.next_target += 1
         return out
-
-    def _target_tvd(self) -> list[float]:
-        """The targets' depths (z in {I}, m) as floats, worked out again if `targets_i` is
-        replaced."""
-        if self._tvd_of is not self.targets_i:
-            self._tvd_of, self._tvd = self.targets_i, self.targets_i[:, 2].tolist()
-        return self._tvd
 
     def _record(self, k: int, t_s: float, est: Estimate, fix: Fix, log: SurveyLog) -> TargetPassed:
         dls = self.store.params.dls_rad_m
