@@ -102,3 +102,18 @@ def test_cross_gives_numpys_numbers(a, b):
     assert got.shape == (3,) and got.dtype == np.float64
     assert np.array_equal(got, np.cross(x, y))  # bit for bit
     assert np.array_equal(cross(list(a), tuple(b)), np.cross(x, y))
+
+
+def test_rz_ry_is_the_matrix_product_to_the_bit():
+    """Rz(ψ)·Ry(θ) written out is `rot_z @ rot_y` to the bit, signs of zeros included (they
+    decide atan2's ±π in `roll_for_bend_direction`)."""
+    from sim_core.frames import _rz_ry, rot_z
+
+    special = [0.0, -0.0, math.pi, -math.pi, math.pi / 2, -math.pi / 2, 1e-300, -1e-310, 2.5]
+    rng = np.random.default_rng(3)
+    angles = special + list(rng.uniform(-4.0, 4.0, 200))
+    for theta in angles:
+        for psi in special + list(rng.uniform(-4.0, 4.0, 5)):
+            got, ref = _rz_ry(theta, psi), rot_z(psi) @ rot_y(theta)
+            assert np.array_equal(got, ref)
+            assert np.array_equal(np.signbit(got), np.signbit(ref))
