@@ -77,11 +77,22 @@ def ball_points() -> np.ndarray:
     return pts.astype(float, copy=False)
 
 
+_EYE3, _EX, _EZ = np.eye(3), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+for _c in (_EYE3, _EX, _EZ):
+    _c.setflags(write=False)
+
+
+def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`np.outer` of two vectors (its same products: a[:, None]·b[None, :]) without its
+    wrapper's cost."""
+    return a[:, None] * b[None, :]
+
+
 def plane_basis(t_i: np.ndarray) -> np.ndarray:
     """(2, 3): two unit vectors spanning the plane normal to the unit direction `t_i`."""
     t = np.asarray(t_i, dtype=float)
     t = t / norm(t)
-    a = np.array([0.0, 0.0, 1.0]) if abs(t[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    a = _EZ if abs(t[2]) < 0.9 else _EX
     e1 = a - float(a @ t) * t
     e1 /= norm(e1)
     return np.array([e1, cross(t, e1)])
@@ -240,17 +251,17 @@ def forecast_crossing(
         c = p + s * t
         t_c = t
     # δc = δp + a·δt (+ bend-direction and process-noise terms below)
-    jac = np.hstack([np.eye(3), a * np.eye(3)])
+    jac = np.concatenate((_EYE3, a * _EYE3), axis=1)
     cov = jac @ np.asarray(cov_pt_i, dtype=float) @ jac.T
     if b > 0.0 and noise.bend_dir_var_rad2 > 0.0:
         side = cross(t, n)  # a tool-face error turns the bend about t
-        cov += noise.bend_dir_var_rad2 * b**2 * np.outer(side, side)
+        cov += noise.bend_dir_var_rad2 * b**2 * _outer(side, side)
     time_s = s / noise.rop_m_s if noise.rop_m_s > 0.0 else 0.0
-    proj = np.eye(3) - np.outer(t_c, t_c)
+    proj = _EYE3 - _outer(t_c, t_c)
     cov += noise.w_pos_m2_s * time_s * proj
     cov += noise.w_angle_rad2_s * noise.rop_m_s**2 * time_s**3 / 3.0 * proj
     if at_end:  # the well ends short of the target plane: the end point, in 3-D
-        cov += (noise.w_pos_m2_s * time_s) * np.outer(t_c, t_c)  # along the hole too
+        cov += (noise.w_pos_m2_s * time_s) * _outer(t_c, t_c)  # along the hole too
         basis = plane_basis(t_c)
         return Crossing(k, c, basis @ (c - tgt), basis @ cov @ basis.T, t_c, s, c - tgt, cov)
     basis = plane_basis(t_c)
@@ -267,15 +278,16 @@ def _arc_length_to_tvd(p: np.ndarray, t: np.ndarray, n: np.ndarray, kappa: float
     dz = tvd - float(p[2])
     if dz <= 0.0:
         return 0.0
-    if t[2] <= 1e-9:
+    tz, nz = float(t[2]), float(n[2])  # floats: numpy scalars' arithmetic costs far more
+    if tz <= 1e-9:
         return math.inf
-    s = dz / float(t[2])
+    s = dz / tz
     for _ in range(8):
         if kappa > 1e-12:
-            z = (math.sin(kappa * s) / kappa) * t[2] + ((1.0 - math.cos(kappa * s)) / kappa) * n[2]
-            dzds = math.cos(kappa * s) * t[2] + math.sin(kappa * s) * n[2]
+            z = (math.sin(kappa * s) / kappa) * tz + ((1.0 - math.cos(kappa * s)) / kappa) * nz
+            dzds = math.cos(kappa * s) * tz + math.sin(kappa * s) * nz
         else:
-            z, dzds = s * t[2], t[2]
+            z, dzds = s * tz, tz
         if dzds <= 1e-9:
             return math.inf
         s -= (z - dz) / dzds
