@@ -243,9 +243,9 @@ def _imu_probe(kern: Callable) -> bool:
     rng = np.random.default_rng(11)
     normals = rng.normal(size=4 * 64)
     bias = rng.normal(0.0, 0.01, 3)
+    args = (0.002, 0.01, 0.003)  # the roll bias, the accelerometer's and the roll's noise σ
     k_plain = k_kern = 0
     for att in rng.uniform(-1.5, 1.5, (64, 3)).tolist():
-        args = (0.002, 0.01, 0.003)
         *a, k_plain = imu_reading.thesis_reading(*att, bias.tolist(), *args, normals, k_plain)
         *b, k_kern = kern(*att, bias, *args, normals, k_kern)
         if a != b or k_plain != k_kern:

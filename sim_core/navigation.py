@@ -21,7 +21,7 @@ from dataclasses import FrozenInstanceError
 import numpy as np
 
 from sim_core.estimation import Estimate
-from sim_core.frames import R_I_IC, bit_direction_i_xyz, norm
+from sim_core.frames import R_I_IC, bit_direction_i_xyz, control_to_inertial_xyz, norm
 from sim_core.guidance import position_direction_cov as _cov
 from sim_core.model import ParamStore
 from sim_core.plant import PlantState
@@ -175,7 +175,7 @@ class Navigation:
 
     def update(self, est: Estimate, truth: PlantState | None) -> Fix:
         x0, x1, x2, phi, theta, psi = est.x[0:6].tolist()
-        bit_i = np.array([-x2, x1, x0])  # frames.control_to_inertial
+        bit_i = np.array(control_to_inertial_xyz(x0, x1, x2))
         attitude = self.mode == "attitude"
         if attitude:
             alpha = self.store.params.alpha_rad
@@ -186,7 +186,7 @@ class Navigation:
         if truth is None:
             return Fix(bit_i, tangent_i)
         t0, t1, t2, t_phi, t_theta, t_psi = truth.x[0:6].tolist()
-        true_bit = np.array([-t2, t1, t0])
+        true_bit = np.array(control_to_inertial_xyz(t0, t1, t2))
         if not attitude:
             return Fix(bit_i, tangent_i, true_bit, self.true_hole.update(true_bit))
         inc = truth.l_drilled_m - self._true_md
