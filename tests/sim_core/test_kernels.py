@@ -18,12 +18,19 @@ S3 = [[0.0, 0.0, 0.2], [0.07, 0.0, 0.5], [0.20, 0.05, 0.8]]
 numba = pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
 
 
+@pytest.fixture
+def jit_on(monkeypatch):
+    """The compiled kernels whatever `DRILLTWIN_JIT` says (these tests are about them; CI's pure
+    stage switches the JIT off for the rest)."""
+    monkeypatch.delenv(kernels.JIT_ENV, raising=False)
+
+
 def test_committed_kernel_is_what_the_model_generates():
     committed = Path(kernels.__file__).with_name("_euler_kernel.py").read_text()
     assert ast.dump(ast.parse(committed)) == ast.dump(ast.parse(kernels.euler_source()))
 
 
-def test_compiled_euler_step_is_the_model():
+def test_compiled_euler_step_is_the_model(jit_on):
     kern = kernels.euler_kernel()
     assert kern is not None
     rng = np.random.default_rng(3)
@@ -70,7 +77,7 @@ def test_ekf_kernel_switched_off_or_missing_leaves_the_casadi_step(monkeypatch):
     assert ekf_kernel() is None
 
 
-def test_plant_kernel_is_probed_against_the_plain_tick():
+def test_plant_kernel_is_probed_against_the_plain_tick(jit_on):
     pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
     kern = kernels.plant_kernel()
     assert kern is not None and kernels._agrees(kernels._plant_probe, kern)
@@ -83,7 +90,7 @@ def test_plant_kernel_is_probed_against_the_plain_tick():
     assert not kernels._agrees(kernels._plant_probe, off_by_rounding)
 
 
-def test_plant_kernel_that_fails_to_load_is_compiled_afresh(monkeypatch):
+def test_plant_kernel_that_fails_to_load_is_compiled_afresh(jit_on, monkeypatch):
     pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
     real, calls = kernels._plant_probe, []
 
@@ -99,7 +106,7 @@ def test_plant_kernel_that_fails_to_load_is_compiled_afresh(monkeypatch):
     assert kern is not None and len(calls) == 2 and calls[1] is kern
 
 
-def test_imu_kernel_is_probed_against_the_plain_reading():
+def test_imu_kernel_is_probed_against_the_plain_reading(jit_on):
     pytest.importorskip("numba", reason="the compiled path needs numba (extra 'fast')")
     kern = kernels.imu_kernel()
     assert kern is not None and kernels._agrees(kernels._imu_probe, kern)
