@@ -111,38 +111,46 @@ class Fix:
     """One tick's navigation, read-only: the estimated bit and hole direction, and the true
     ones (simulation; None beside a real rig). All in {I}, m (directions unit).
 
-    The true hole direction may be given as the true hole's memory (`true_memory_i`, three
-    floats): it is then worked out on first read (most ticks nobody reads it).
+    A hole direction may be given as its hole's memory (three floats, `HoleDirection.memory_i`)
+    rather than as the unit vector: it is then worked out on first read (`unit_of`; most
+    ticks nobody reads the estimated one, the true one only the rig-floor guidance).
     """
 
-    __slots__ = ("bit_i", "tangent_i", "true_bit_i", "_true_tangent_i", "_true_memory_i")
+    __slots__ = ("bit_i", "true_bit_i", "_tangent", "_true_tangent")
 
     bit_i: np.ndarray
-    tangent_i: np.ndarray
     true_bit_i: np.ndarray | None
 
     def __init__(
         self,
         bit_i: np.ndarray,
-        tangent_i: np.ndarray,
+        tangent_i: np.ndarray | tuple[float, float, float],
         true_bit_i: np.ndarray | None = None,
-        true_tangent_i: np.ndarray | None = None,
-        *,
-        true_memory_i: tuple[float, float, float] | None = None,
+        true_tangent_i: np.ndarray | tuple[float, float, float] | None = None,
     ) -> None:
         put = object.__setattr__
         put(self, "bit_i", bit_i)
-        put(self, "tangent_i", tangent_i)
         put(self, "true_bit_i", true_bit_i)
-        put(self, "_true_tangent_i", true_tangent_i)
-        put(self, "_true_memory_i", true_memory_i)
+        put(self, "_tangent", tangent_i)
+        put(self, "_true_tangent", true_tangent_i)
+
+    @property
+    def tangent_i(self) -> np.ndarray:
+        """The estimated hole direction (3,) in {I}."""
+        t = self._tangent
+        if type(t) is tuple:  # a memory not yet worked out
+            t = unit_of(t)
+            object.__setattr__(self, "_tangent", t)
+        return t
 
     @property
     def true_tangent_i(self) -> np.ndarray | None:
         """The true hole direction (3,) in {I}, None without a truth."""
-        if self._true_tangent_i is None and self._true_memory_i is not None:
-            object.__setattr__(self, "_true_tangent_i", unit_of(self._true_memory_i))
-        return self._true_tangent_i
+        t = self._true_tangent
+        if type(t) is tuple:
+            t = unit_of(t)
+            object.__setattr__(self, "_true_tangent", t)
+        return t
 
     def __setattr__(self, name: str, value: object) -> None:
         raise FrozenInstanceError(f"cannot assign to field {name!r}")
@@ -179,8 +187,11 @@ class Navigation:
         attitude = self.mode == "attitude"
         if attitude:
             alpha = self.store.params.alpha_rad
-            tangent_i = self.hole.update_attitude(*self._att, alpha, est.md_m - self._md)
+            self.hole.feed_attitude(*self._att, alpha, est.md_m - self._md)
             self._md, self._att = est.md_m, (phi, theta, psi)
+            # the directions are worked out when read (`Fix`): the estimated one by the
+            # steering every reference period, the true one by the rig-floor guidance
+            tangent_i = self.hole.memory_i
         else:
             tangent_i = self.hole.update(bit_i)
         if truth is None:
@@ -192,8 +203,7 @@ class Navigation:
         inc = truth.l_drilled_m - self._true_md
         self.true_hole.feed_attitude(*self._true_att, alpha, inc)
         self._true_md, self._true_att = truth.l_drilled_m, (t_phi, t_theta, t_psi)
-        # the true direction is read by the rig-floor guidance only: worked out when it is
-        return Fix(bit_i, tangent_i, true_bit, true_memory_i=self.true_hole.memory_i)
+        return Fix(bit_i, tangent_i, true_bit, self.true_hole.memory_i)
 
 
 def position_direction_cov(est: Estimate, alpha_rad: float) -> np.ndarray | None:

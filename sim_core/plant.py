@@ -30,7 +30,6 @@ from sim_core.model import ModelParams, ParamStore, as_store, load_cell_wob
 from sim_core.normal_draws import NormalDraws
 from sim_core.plant_step import (
     DT,
-    FLAGS,
     HM_ACCEL,
     HM_LIMIT,
     JAMMED,
@@ -53,7 +52,7 @@ from sim_core.plant_step import (
 )
 
 
-@dataclass
+@dataclass(slots=True)  # one a tick: slots make it cheaper to build
 class Command:
     """What the twin sends the rig each tick (RPM; the downhole motor on or off)."""
 
@@ -62,7 +61,7 @@ class Command:
     motor_on: bool = False
 
 
-@dataclass
+@dataclass(slots=True)  # one a tick (`Plant.snapshot`)
 class PlantState:
     """Truth of the simulated rig (SI; motor speeds in RPM)."""
 
@@ -115,6 +114,7 @@ class Plant:
         c[TD_LIMIT], c[HM_LIMIT] = rig.td_speed_limit_rpm, rig.hm_speed_limit_rpm
         c[TD_ACCEL], c[HM_ACCEL] = rig.td_accel_limit_rpm_s, rig.hm_accel_limit_rpm_s
         c[SPINUP] = rig.downhole_motor_spinup_s
+        self._spinup_s = rig.downhole_motor_spinup_s  # as a float, for `snapshot` every tick
         self._noisy = nz.w_omega > 0.0 or nz.w_pos > 0.0
         c[NOISY] = 1.0 if self._noisy else 0.0
         c[SD_OMEGA], c[SD_POS] = math.sqrt(nz.w_omega * self.dt), math.sqrt(nz.w_pos * self.dt)
@@ -133,8 +133,21 @@ class Plant:
 
     def _read_state(self) -> None:
         """The plant's scalars as attributes (floats, and bools for the flags) from `_s`."""
-        for k, v in zip(STATE_FIELDS, self._s.tolist(), strict=True):
-            setattr(self, k, v != 0.0 if k in FLAGS else v)
+        # one unpacking in STATE_FIELDS' order (tested): a loop of setattr costs ~1.5× as much
+        (
+            self.t,
+            self.td_rpm,
+            self.hm_rpm,
+            self.motor_on_time,
+            self.p_hm,
+            self.l_drilled,
+            self.rop,
+            self.torque,
+            self.td_angle,
+            jammed,
+            on_bottom,
+        ) = self._s.tolist()
+        self.jammed, self.on_bottom = jammed != 0.0, on_bottom != 0.0
 
     def _write_state(self) -> None:
         """`_s` from the attributes (after they were set from outside the tick)."""
@@ -212,5 +225,5 @@ class Plant:
             torque_nm=self.torque,
             jammed=self.jammed,
             on_bottom=self.on_bottom,
-            motor_ready=self.motor_on_time >= self._c[SPINUP],
+            motor_ready=self.motor_on_time >= self._spinup_s,
         )

@@ -158,16 +158,18 @@ class IMU:
         self._acc_noise, self._mag_noise = float(cfg.acc_noise), float(cfg.mag_noise)
         self._n_draws = 3 * (cfg.acc_noise > 0) + (cfg.mag_noise > 0)
         self._draws = NormalDraws(rng)  # thesis mode's noise, after the biases' draws
+        # thesis mode: its draws as the kernel takes them (an array, or floats); None otherwise
+        self._take = None
+        if cfg.imu_mode == "thesis":
+            d = self._draws
+            self._take = d.ahead if self.kernel == "numba" else d.ahead_floats
 
     def read(self, phi: float, theta: float, psi: float, omega_b: np.ndarray | None):
         """Angles (φ, θ, ψ) measured, and the raw vectors (None in thesis mode). `omega_b`
         (body rates, rad/s) is read by the physical mode's gyro only."""
-        c = self.cfg
-        rng = self.rng
-        if c.imu_mode == "thesis":
+        if self._take is not None:  # thesis mode
             draws = self._draws
-            n = self._n_draws
-            z, k = draws.ahead(n) if self.kernel == "numba" else draws.ahead_floats(n)
+            z, k = self._take(self._n_draws)
             ph, th, ps, k = self._thesis(
                 phi,
                 theta,
@@ -181,6 +183,8 @@ class IMU:
             )
             draws.advance(k)
             return ph, th, ps, None, None, None
+        c = self.cfg
+        rng = self.rng
         r = rot_ic_body(phi, theta, psi)
         acc = r.T @ self.grav_ref_c + self.acc_bias + rng.normal(0.0, c.acc_noise or 0.0, 3)
         mag = r.T @ self.mag_ref_c + self.mag_bias + rng.normal(0.0, c.mag_noise or 0.0, 3)

@@ -44,9 +44,10 @@ class SimulatedRig:
         self.rng = np.random.default_rng(meas_seq)
         self._draws = NormalDraws(self.rng)  # the noise of the WOB, encoder and torque readings
         nz = self.sc.noise
-        self._n_draws = sum(
-            s > 0 for s in (nz.wob_noise_n, nz.encoder_noise_m, nz.td_torque_noise_nm)
-        )
+        # the noise σ of the WOB, encoder and torque readings, and which are noisy (σ > 0)
+        self._sd = (nz.wob_noise_n, nz.encoder_noise_m, nz.td_torque_noise_nm)
+        self._n_draws = sum(sd > 0 for sd in self._sd)
+        self._gyro = nz.imu_mode != "thesis"  # only the physical IMU's gyro reads body rates
         return self._measure()
 
     def step(self, command: Command) -> Measurement:
@@ -66,20 +67,18 @@ class SimulatedRig:
 
     def _measure(self) -> Measurement:
         p = self.plant
-        nz = self.sc.noise
         phi, theta, psi, wob = p.x[3:7].tolist()
-        omega_b = None  # body rates: only the physical IMU's gyro reads them
-        if nz.imu_mode != "thesis":
+        omega_b = None
+        if self._gyro:
             omega_b = np.array([RPM_TO_RAD_S * p.td_rpm, self.params.dls_rad_m * p.rop, 0.0])
         ph, th, ps, acc, mag, gyro = self.imu.read(phi, theta, psi, omega_b)
         # normal(0, σ) = 0 + σ·z, in the order WOB, encoder, torque (those with σ > 0)
+        sd_wob, sd_enc, sd_torque = self._sd
         z = iter(self._draws.take(self._n_draws))
-        if nz.wob_noise_n > 0:
-            wob += 0.0 + nz.wob_noise_n * next(z)
-        hm_pos = p.p_hm + (0.0 + nz.encoder_noise_m * next(z) if nz.encoder_noise_m > 0 else 0.0)
-        torque = p.torque + (
-            0.0 + nz.td_torque_noise_nm * next(z) if nz.td_torque_noise_nm > 0 else 0.0
-        )
+        if sd_wob > 0:
+            wob += 0.0 + sd_wob * next(z)
+        hm_pos = p.p_hm + (0.0 + sd_enc * next(z) if sd_enc > 0 else 0.0)
+        torque = p.torque + (0.0 + sd_torque * next(z) if sd_torque > 0 else 0.0)
         return Measurement(
             t_s=p.t,
             hm_pos_m=hm_pos,

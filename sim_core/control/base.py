@@ -10,6 +10,7 @@ import numpy as np
 
 from sim_core.config import Scenario
 from sim_core.estimation import Estimate
+from sim_core.navigation import Fix
 from sim_core.planning.path import ReferencePath
 from sim_core.planning.tracker import TrackPoint
 from sim_core.plant import Command
@@ -33,12 +34,21 @@ class ControlContext:
     phi_ref: float | None  # tool-face reference (rad), unwrapped near the estimate
     dls_required_rad_m: float  # curvature of the arc from the bit through the aim point
     track: TrackPoint | None  # reference on the path (lookahead point)
-    bit_i: np.ndarray  # estimated bit position in {I}
-    tangent_i: np.ndarray  # estimated hole direction in {I}
+    fix: Fix  # the bit's navigation (`bit_i`, `tangent_i` below read it)
     aim_i: np.ndarray | None  # the point the steering aims at ({I})
     targets_i: np.ndarray  # (n, 3)
     next_target: int  # index of the first target not yet passed
     path: ReferencePath | None = None  # the reference path the tracker follows
+
+    @property
+    def bit_i(self) -> np.ndarray:
+        """The estimated bit position (3,) in {I}, m."""
+        return self.fix.bit_i
+
+    @property
+    def tangent_i(self) -> np.ndarray:
+        """The estimated hole direction (3,) in {I} (worked out when first read)."""
+        return self.fix.tangent_i
 
 
 @dataclass(slots=True)  # one a tick: slots make it cheaper to build
