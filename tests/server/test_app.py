@@ -30,22 +30,26 @@ def test_shutdown_with_open_feeds_logs_no_error_and_ends_the_streams():
     uv.addHandler(got)
     srv.start()
     ended: list[str] = []
-    lines: list[str] = []
+    lines: list[list[str]] = [[], [], []]  # each reader's own
 
-    def reader() -> None:
+    def reader(mine: list[str]) -> None:
         try:
             with httpx.stream("GET", srv.url + "/api/feed", timeout=30) as r:
                 for line in r.iter_lines():
-                    lines.append(line)
+                    mine.append(line)
             ended.append("ended")
         except httpx.HTTPError as exc:
             ended.append(f"{type(exc).__name__}: {exc}")
 
-    readers = [threading.Thread(target=reader, daemon=True) for _ in range(3)]
+    readers = [threading.Thread(target=reader, args=(m,), daemon=True) for m in lines]
     try:
         for t in readers:
             t.start()
-        wait_for(lambda: sum(x.startswith("data:") for x in lines) >= 6, what="feed messages")
+        # every stream open and flowing (on a loaded machine one reader may connect late)
+        wait_for(
+            lambda: all(sum(x.startswith("data:") for x in m) >= 2 for m in lines),
+            what="feed messages on every stream",
+        )
     finally:
         t0 = time.monotonic()
         srv.stop()
