@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from sim_core.averaged_model import rk4_step
+from sim_core.config import MPCConfig
 from sim_core.control.mpc_common import (
     NU,
     NzBuffer,
@@ -60,65 +61,85 @@ def _conic_opts(solver: str) -> dict:
     return {"printLevel": "none", "sparse": False, "error_on_fail": False}
 
 
+_SYMBOLIC: dict[tuple[str, float], tuple[ca.Function, ca.Function]] = {}
+
+
+def _symbolic(cfg: MPCConfig, hm_limit_rpm: float) -> tuple[ca.Function, ca.Function]:
+    """(the discrete prediction model `discrete_model`, the QP-data Function), built once per
+    (MPC configuration, HM speed limit) in a process: the model parameters are an input of both,
+    so the planner's runs of one option (seeds, bent angles) share them. A controller gives them
+    its own buffers."""
+    key = (cfg.model_dump_json(), float(hm_limit_rpm))
+    if key not in _SYMBOLIC:
+        _SYMBOLIC[key] = (discrete_model(cfg.substeps), _qp_data(cfg, hm_limit_rpm))
+    return _SYMBOLIC[key]
+
+
+def _qp_data(cfg: MPCConfig, hm_limit_rpm: float) -> ca.Function:
+    """The Function (U₀, p, x̄, ū, rop, θ) → (H, g) of the condensed QP (module docstring)."""
+    n, c = cfg.prediction_horizon, min(cfg.control_horizon, cfg.prediction_horizon)
+    hs = step_lengths(cfg)
+    nv = NU * c
+    U0 = ca.SX.sym("U0", nv)
+    P = ca.SX.sym("p", n_par(n))
+    th, params = symbolic_params()
+    x_lin = ca.SX.sym("x_lin", N_STATES)
+    u_lin = ca.SX.sym("u_lin", NU)
+    rop_lin = ca.SX.sym("rop_lin")
+    # the linearisation, one per distinct step length: (F(x̄, ū), A, B) at (x̄, ū)
+    lins = {}
+    for h in (cfg.ts_s, cfg.tail_step_s):
+        xn = rk4_step(x_lin, u_lin, params, rop_lin, h, cfg.substeps)
+        lins[h] = (xn, ca.jacobian(xn, x_lin), ca.jacobian(xn, u_lin))
+    par = split_par(P, n)
+    # the condensed prediction is affine in U: r(U) = r(U₀) + J·(U − U₀) for all terms but
+    # the terminal ones, which are linearised at U₀
+    U = ca.SX.sym("U", nv)
+    us = [U[NU * j : NU * (j + 1)] for j in range(c)]
+    xs = []
+    x = par["x0"]
+    for k in range(n):
+        f_lin, A, B = lins[hs[k]]
+        u = move_for_step(us, k)
+        x = f_lin + ca.mtimes(A, x - x_lin) + ca.mtimes(B, u - u_lin)
+        xs.append(x)
+    r = residuals(xs, us, par, cfg, params, hm_limit_rpm)
+    J = ca.jacobian(r, U)
+    r0, J0 = ca.substitute([r, J], [U], [U0])
+    H = ca.mtimes(J0.T, J0) + _RHO * ca.SX.eye(nv)
+    g = ca.mtimes(J0.T, r0 - ca.mtimes(J0, U0))
+    return ca.Function(
+        "mpc_qp_data",
+        [U0, P, x_lin, u_lin, rop_lin, th],
+        [ca.densify(H), g],
+        ["U0", "p", "x_lin", "u_lin", "rop", "theta"],
+        ["h", "g"],
+    )
+
+
 class LinearMPC(PredictiveController):
     """Condensed linear MPC, one QP per Ts (see the module docstring)."""
 
     name = "mpc"
 
     def _build(self) -> None:
-        cfg, n, c = self.cfg, self.n, self.c
-        self.model = discrete_model(cfg.substeps)
+        cfg = self.cfg
         self.hs = step_lengths(cfg)
-        nv = NU * c
-        self.nv = nv
-        U0 = ca.SX.sym("U0", nv)
-        P = ca.SX.sym("p", n_par(n))
-        th, params = symbolic_params()
-        x_lin = ca.SX.sym("x_lin", N_STATES)
-        u_lin = ca.SX.sym("u_lin", NU)
-        rop_lin = ca.SX.sym("rop_lin")
-        # the linearisation, one per distinct step length: (F(x̄, ū), A, B) at (x̄, ū)
-        lins = {}
-        for h in (cfg.ts_s, cfg.tail_step_s):
-            xn = rk4_step(x_lin, u_lin, params, rop_lin, h, cfg.substeps)
-            lins[h] = (xn, ca.jacobian(xn, x_lin), ca.jacobian(xn, u_lin))
-        par = split_par(P, n)
-        # the condensed prediction is affine in U: r(U) = r(U₀) + J·(U − U₀) for all terms but
-        # the terminal ones, which are linearised at U₀
-        U = ca.SX.sym("U", nv)
-        us = [U[NU * j : NU * (j + 1)] for j in range(c)]
-        xs = []
-        x = par["x0"]
-        for k in range(n):
-            f_lin, A, B = lins[self.hs[k]]
-            u = move_for_step(us, k)
-            x = f_lin + ca.mtimes(A, x - x_lin) + ca.mtimes(B, u - u_lin)
-            xs.append(x)
-        r = residuals(xs, us, par, cfg, params, self.sc)
-        J = ca.jacobian(r, U)
-        r0, J0 = ca.substitute([r, J], [U], [U0])
-        H = ca.mtimes(J0.T, J0) + _RHO * ca.SX.eye(nv)
-        g = ca.mtimes(J0.T, r0 - ca.mtimes(J0, U0))
-        # one call per step builds the QP (linearisation, condensing, JᵀJ): the buffer API
-        self.qp_data = NzBuffer(
-            ca.Function(
-                "mpc_qp_data",
-                [U0, P, x_lin, u_lin, rop_lin, th],
-                [ca.densify(H), g],
-                ["U0", "p", "x_lin", "u_lin", "rop", "theta"],
-                ["h", "g"],
-            )
-        )
+        self.nv = NU * self.c
+        self.model, qp_data = _symbolic(cfg, self.sc.rig.hm_speed_limit_rpm)
+        # one call per step builds the QP (linearisation, condensing, JᵀJ): the buffer API,
+        # this controller's own buffers (and the QP solver's own memory: its warm start)
+        self.qp_data = NzBuffer(qp_data)
         self.qp = NzBuffer(
             ca.conic(
                 "mpc_qp",
                 cfg.qp_solver,
-                {"h": ca.Sparsity.dense(nv, nv), "a": ca.Sparsity(0, nv)},
+                {"h": ca.Sparsity.dense(self.nv, self.nv), "a": ca.Sparsity(0, self.nv)},
                 _conic_opts(cfg.qp_solver),
             )
         )
-        self.lbu = np.tile(self.lo, c)
-        self.ubu = np.tile(self.hi, c)
+        self.lbu = np.tile(self.lo, self.c)
+        self.ubu = np.tile(self.hi, self.c)
         self.qp.arg("lbx")[:] = self.lbu
         self.qp.arg("ubx")[:] = self.ubu
 

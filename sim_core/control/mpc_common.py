@@ -162,11 +162,15 @@ def _smooth_pos(v, eps: float):
     return 0.5 * (v + ca.sqrt(v * v + eps * eps))
 
 
-def residuals(xs: list, us: list, par: dict, cfg: MPCConfig, params: ModelParams, sc: Scenario):
+def residuals(
+    xs: list, us: list, par: dict, cfg: MPCConfig, params: ModelParams, hm_limit_rpm: float
+):
     """Least-squares residual vector of the objective for states x_1…x_N and moves u_0…u_{c−1}.
 
     xs: N predicted states (CasADi columns), us: c moves; `params` may hold symbols
-    (`symbolic_params`). See the module docstring.
+    (`symbolic_params`); `hm_limit_rpm` the rig's hoisting-motor speed limit (it scales the HM
+    move). Nothing else of the scenario enters (the MPC's built functions are cached on that).
+    See the module docstring.
     """
     ell = cfg.position_scale_m
     res = []
@@ -189,7 +193,7 @@ def residuals(xs: list, us: list, par: dict, cfg: MPCConfig, params: ModelParams
             res.append(g * math.sqrt(cfg.w_theta) * (xk[4] - par["theta_r"]))
         if cfg.w_psi > 0:
             res.append(g * math.sqrt(cfg.w_psi) * (xk[5] - par["psi_r"]))
-    scale = [cfg.td_limit_rpm, max(sc.rig.hm_speed_limit_rpm, 1e-9), 1.0]
+    scale = [cfg.td_limit_rpm, max(hm_limit_rpm, 1e-9), 1.0]
     rw = [math.sqrt(cfg.r_td), math.sqrt(cfg.r_hm), math.sqrt(cfg.r_slide)]
     prev = par["u_prev"]
     for uk in us:

@@ -107,7 +107,7 @@ class NMPC(PredictiveController):
         us = [U[:, j] for j in range(c)]
         xs = [X[:, k] for k in range(n)]
         w = ca.vertcat(ca.vec(X), ca.vec(U), S)
-        r = residuals(xs, us, par, cfg, params, self.sc)
+        r = residuals(xs, us, par, cfg, params, self.sc.rig.hm_speed_limit_rpm)
         self.nw = w.shape[0]
         self.ng = nx * n + 2 * n
         self.n_dyn = nx * n

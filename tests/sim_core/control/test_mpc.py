@@ -106,3 +106,33 @@ def test_bent_angle_change_reaches_the_mpc_without_a_rebuild():
     assert c.qp_data.fn is fn
     np.testing.assert_allclose(after[0], rk4_step(x, u, new, 1e-3, 1.0, c.cfg.substeps), atol=1e-12)
     assert np.max(np.abs(after[0] - before[0])) > 1e-6
+
+
+def _commands(frames) -> list[tuple]:
+    """What the controller decided at each tick (the solve times aside: wall-clock)."""
+    return [
+        (f.cmd_td_rpm, f.cmd_hm_rpm, f.slide_fraction, f.phi_ref, f.ctrl_status) for f in frames
+    ]
+
+
+def test_controllers_of_one_configuration_share_the_built_functions_not_their_state():
+    from sim_core.control import mpc
+
+    sc = scenario_from_dict({"targets": S3, "controller": {"kind": "mpc"}})
+    mpc._SYMBOLIC.clear()
+    solo = Twin(sc, seed=4)  # built afresh
+    want = [solo.step() for _ in range(2500)]
+    a, b = Twin(sc, seed=4), Twin(sc, seed=4)  # from the cache, stepped in turn
+    assert a.directional.qp_data.fn is solo.directional.qp_data.fn is b.directional.qp_data.fn
+    assert a.directional.model is b.directional.model
+    assert a.directional.qp_data is not b.directional.qp_data  # buffers of their own
+    got_a, got_b = [], []
+    for _ in range(2500):
+        got_a.append(a.step())
+        got_b.append(b.step())
+    assert sum(f.mode == "DIRECTIONAL_DRILLING" for f in want) > 500  # the MPC has steered
+    assert _commands(got_a) == _commands(want)
+    assert _commands(got_b) == _commands(want)
+    other = sc.controller.mpc.model_copy(update={"prediction_horizon": 12})
+    other_sc = sc.model_copy(update={"controller": sc.controller.model_copy(update={"mpc": other})})
+    assert Twin(other_sc).directional.qp_data.fn is not a.directional.qp_data.fn
