@@ -397,7 +397,9 @@ class PredictiveController:
         self.fallback_step = False
         self.plan = res
         phi0 = float(data.x0[3])
-        self.phi_cmd = (
+        # a Python float: the inner PID unwraps it every tick, and round() of a numpy float
+        # costs ~20 times more
+        self.phi_cmd = float(
             res.phi_next
             if res.phi_next is not None
             else phi0 + RPM_TO_RAD_S * u0[0] * self.cfg.ts_s
