@@ -64,6 +64,7 @@ from sim_core.config import EstimatorConfig, NoiseConfig
 from sim_core.frames import R_I_IC, wrap_to_pi
 from sim_core.model import ModelParams, ParamStore, derivative
 from sim_core.sensors import Measurement, gravity_tilt_angles
+from sim_core.sym3 import SignedPermutationCongruence, sym3_parts_of_rows
 
 N_STATES = 10
 STATE_NAMES = ("x_c", "y_c", "z_c", "phi", "theta", "psi", "b_ax", "b_ay", "b_az", "b_phi")
@@ -92,6 +93,22 @@ class Estimate:
         """Covariance (3×3, m²) of the bit position in {I}."""
         p = np.diag(self.p_diag[0:3]) if self.p is None else self.p[POS, POS]
         return R_I_IC @ p @ R_I_IC.T
+
+    @property
+    def pos_cov_i_parts(self) -> np.ndarray:
+        """`sym3_parts(self.pos_cov_i)` (xx, yy, zz, xy, xz, yz, m²): the same numbers, read
+        off the covariance's entries rather than by two matrix products (the Frame's)."""
+        p = np.diag(self.p_diag[0:3]) if self.p is None else self.p[POS, POS]
+        return _POS_TO_I.parts(p)
+
+    @property
+    def euler_cov_parts(self) -> np.ndarray | None:
+        """(xx, yy, zz, xy, xz, yz) of the roll, pitch, yaw covariance (rad²); None without the
+        full covariance."""
+        return None if self.p is None else sym3_parts_of_rows(self.p[ATT, ATT].tolist())
+
+
+_POS_TO_I = SignedPermutationCongruence(R_I_IC)  # {Ic} → {I}, a signed permutation
 
 
 # ----------------------------------------------------------------------------- depth

@@ -42,7 +42,7 @@ from sim_core.shadow import ShadowModel
 from sim_core.sources import SimulatedRig, Source
 from sim_core.supervisor import END_MODES, Mode, Supervisor
 from sim_core.survey_mode import SurveyRecord, SurveyStage, sensor_offset_m
-from sim_core.telemetry import Frame, ShadowRecord, TargetPassed, TruthRecord, sym3_parts
+from sim_core.telemetry import Frame, ShadowRecord, TargetPassed, TruthRecord
 
 
 class Twin:
@@ -294,7 +294,7 @@ class Twin:
             est_bit_md_m=est.bit_md_m,
             est_rop_m_s=est.rop_m_s,
             est_bias=est.bias,
-            est_pos_var_m2=float(est.p_diag[0:3].sum()),
+            est_pos_var_m2=float(np.add.reduce(est.p_diag[0:3])),  # `.sum()`'s own reduction
             on_bottom=est.on_bottom,
             cmd_td_rpm=cmd.td_rpm,
             cmd_hm_rpm=cmd.hm_rpm,
@@ -315,8 +315,8 @@ class Twin:
             guidance=floor.estimate,
             guidance_truth=floor.truth,
             guidance_survey=floor.survey,
-            est_pos_cov_i=None if est.p is None else sym3_parts(est.pos_cov_i),
-            est_euler_cov=None if est.p is None else sym3_parts(est.p[3:6, 3:6]),
+            est_pos_cov_i=None if est.p is None else est.pos_cov_i_parts,
+            est_euler_cov=est.euler_cov_parts,
             est_acc_bias=est.acc_bias,
             est_roll_bias_rad=est.mag_bias_rad,
             hits=floor.hits,

@@ -13,12 +13,14 @@ from sim_core.estimation import (
     N_STATES,
     DepthTracker,
     EKFEstimator,
+    Estimate,
     _functions,
     noise_model,
     param_vector,
 )
 from sim_core.model import ModelParams, ParamStore, derivative
 from sim_core.sensors import Measurement, gravity_tilt_angles
+from sim_core.sym3 import sym3_parts
 from sim_core.twin import Twin
 from tests.conftest import run_scenario
 
@@ -188,3 +190,18 @@ def test_casadi_backend_agrees_with_filterpy(scenario):
             [np.concatenate([f.est_pos_i, f.est_euler, f.est_bias]) for f in frames]
         )
     np.testing.assert_allclose(runs["casadi"], runs["filterpy"], atol=1e-9)
+
+
+def test_the_covariance_parts_are_those_of_the_matrices():
+    """`pos_cov_i_parts` and `euler_cov_parts` (the Frame's) are `sym3_parts` of `pos_cov_i`
+    and of the attitude block, bit for bit, with and without the full covariance."""
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(10, 10))
+    p = np.asfortranarray(a @ a.T)  # the filter's covariance is Fortran-ordered
+    p[0, 1] += 1e-3  # not exactly symmetric either
+    full = Estimate(np.zeros(6), 0.0, np.zeros(2), p.diagonal(), 0.0, 0.0, 0.0, False, p=p)
+    diag = Estimate(np.zeros(6), 0.0, np.zeros(2), p.diagonal(), 0.0, 0.0, 0.0, False)
+    for est in (full, diag):
+        assert est.pos_cov_i_parts.tobytes() == sym3_parts(est.pos_cov_i).tobytes()
+    assert full.euler_cov_parts.tobytes() == sym3_parts(p[3:6, 3:6]).tobytes()
+    assert diag.euler_cov_parts is None
