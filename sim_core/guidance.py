@@ -18,7 +18,7 @@ Tool face conventions (all vectors in {I}: x north, y east, z down):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -203,6 +203,25 @@ class TargetGuidance:
     dls_required_std_rad_m: float = math.nan  # ± (1σ) from the estimate's covariance, rad/m
     tool_face_std_rad: float = math.nan  # ± (1σ) of the tool face to set, rad
 
+    @classmethod
+    def of(cls, values: dict) -> TargetGuidance:
+        """The guidance with these values of every field: `TargetGuidance(**values)` without
+        the frozen `__init__`'s one `object.__setattr__` per field (the loop builds a few every
+        guidance refresh). `values` must name every field."""
+        g = object.__new__(cls)
+        g.__dict__.update(values)
+        return g
+
+    def with_std(self, dls_required_std_rad_m: float, tool_face_std_rad: float) -> TargetGuidance:
+        """`dataclasses.replace(self, dls_required_std_rad_m=…, tool_face_std_rad=…)`: the same
+        guidance with its ± (rad/m, rad), without `replace`'s cost."""
+        g = object.__new__(type(self))
+        values = g.__dict__
+        values.update(self.__dict__)
+        values["dls_required_std_rad_m"] = dls_required_std_rad_m
+        values["tool_face_std_rad"] = tool_face_std_rad
+        return g
+
     def as_dict(self) -> dict:
         """Rig-floor numbers in display units (°/m, degrees, m); None for undefined angles.
 
@@ -262,16 +281,19 @@ def guidance_for_targets(
     """
     p = np.asarray(p_i, dtype=float)
     t = _unit(t_i)
-    targets = np.atleast_2d(np.asarray(targets_i, dtype=float))
+    targets = targets_i
+    if not (type(targets) is np.ndarray and targets.ndim == 2 and targets.dtype == float):
+        targets = np.atleast_2d(np.asarray(targets_i, dtype=float))
     mask = _passed_mask(passed, len(targets))
     inc_hole, _ = inclination_azimuth(t)
     pt = (*p.tolist(), *t.tolist())
     pz, bha_dls = pt[2], float(bha_dls_rad_m)
     out: list[TargetGuidance] = []
-    for k, (tgt, q) in enumerate(zip(targets, targets.tolist(), strict=True)):
+    # the rows of `targets − p` are each target's `tgt − p` (the same elementwise differences)
+    for k, (d, q) in enumerate(zip(targets - p, targets.tolist(), strict=True)):
         dls, bend, arc_len, dist, across, along = _arc(*pt, *q)
         if dist > 0.0:
-            inc_to, az_to = inclination_azimuth(tgt - p)
+            inc_to, az_to = inclination_azimuth(d)
         else:
             inc_to, az_to = math.nan, math.nan
         if across > 0.0 and math.isfinite(dls):
@@ -281,25 +303,29 @@ def guidance_for_targets(
             gtf = mtf = math.nan
         mode = "magnetic" if inc_hole < magnetic_below_inc_rad or math.isnan(gtf) else "gravity"
         out.append(
-            TargetGuidance(
-                index=k,
-                target_i=(q[0], q[1], q[2]),
-                dls_required_rad_m=dls,
-                dls_required_deg_m=math.degrees(dls),
-                bha_dls_rad_m=bha_dls,
-                reachable=dls <= bha_dls * (1.0 + 1e-12),
-                distance_3d_m=dist,
-                distance_across_m=across,
-                along_hole_m=along,
-                arc_length_m=arc_len,
-                azimuth_to_target_rad=az_to,
-                inclination_to_target_rad=inc_to,
-                bend_dir_i=(0.0, 0.0, 0.0) if bend is None else bend,
-                tool_face_gravity_rad=gtf,
-                tool_face_magnetic_rad=mtf,
-                tool_face_mode=mode,
-                tool_face_rad=mtf if mode == "magnetic" else gtf,
-                remaining=not (mask[k] or pz > q[2]),
+            TargetGuidance.of(
+                {
+                    "index": k,
+                    "target_i": (q[0], q[1], q[2]),
+                    "dls_required_rad_m": dls,
+                    "dls_required_deg_m": math.degrees(dls),
+                    "bha_dls_rad_m": bha_dls,
+                    "reachable": dls <= bha_dls * (1.0 + 1e-12),
+                    "distance_3d_m": dist,
+                    "distance_across_m": across,
+                    "along_hole_m": along,
+                    "arc_length_m": arc_len,
+                    "azimuth_to_target_rad": az_to,
+                    "inclination_to_target_rad": inc_to,
+                    "bend_dir_i": (0.0, 0.0, 0.0) if bend is None else bend,
+                    "tool_face_gravity_rad": gtf,
+                    "tool_face_magnetic_rad": mtf,
+                    "tool_face_mode": mode,
+                    "tool_face_rad": mtf if mode == "magnetic" else gtf,
+                    "remaining": not (mask[k] or pz > q[2]),
+                    "dls_required_std_rad_m": math.nan,
+                    "tool_face_std_rad": math.nan,
+                }
             )
         )
     return out
@@ -383,7 +409,6 @@ def with_std(
     out = []
     for g in guidance:
         if g.remaining:
-            s_dls, s_tf = guidance_std(g, p_i, t_i, cov_pt_i)
-            g = replace(g, dls_required_std_rad_m=s_dls, tool_face_std_rad=s_tf)
+            g = g.with_std(*guidance_std(g, p_i, t_i, cov_pt_i))
         out.append(g)
     return out

@@ -13,8 +13,6 @@ are recorded for that target and the ones after it, with that target's final hit
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from sim_core.config import Scenario
@@ -119,7 +117,7 @@ class RigFloorGuidance:
             self._std = [(x.dls_required_std_rad_m, x.tool_face_std_rad) for x in g]
         elif self._std:
             g = [
-                replace(x, dls_required_std_rad_m=a, tool_face_std_rad=b) if x.remaining else x
+                x.with_std(a, b) if x.remaining else x
                 for x, (a, b) in zip(g, self._std, strict=True)
             ]
         self.estimate = g

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ from hypothesis import strategies as st
 
 from sim_core.frames import tangent_from_inclination_azimuth
 from sim_core.guidance import (
+    TargetGuidance,
     arc_to_target,
     bend_direction_from_tool_face,
     guidance_for_targets,
@@ -275,3 +277,18 @@ def test_reached_target_has_no_steering_numbers():
     assert d["distance_3d_m"] < 1e-3
     a = ahead.as_dict()
     assert a["dls_required_deg_m"] is not None and 0.0 <= a["inclination_to_target_deg"] < 90.0
+
+
+def test_the_fast_constructions_are_those_of_the_dataclass():
+    """`TargetGuidance.of` is `TargetGuidance(**values)` and `with_std` is `replace`: equal, of
+    the same fields (in the same order), hashing alike."""
+    targets = np.array([[0.3, 0.1, 1.0], [0.0, 0.0, 0.2], [-0.2, 0.4, 2.0]])
+    made = guidance_for_targets(np.array([0.01, 0.0, 0.5]), np.array([0.1, 0.0, 1.0]), targets, 0.3)
+    names = [f.name for f in dataclasses.fields(TargetGuidance)]
+    for g in made:
+        assert list(vars(g)) == names
+        init = TargetGuidance(**{n: getattr(g, n) for n in names[:-2]})
+        assert g == init and hash(g) == hash(init)
+        std = g.with_std(0.25, 0.5)
+        assert std == dataclasses.replace(g, dls_required_std_rad_m=0.25, tool_face_std_rad=0.5)
+        assert list(vars(std)) == names and g.dls_required_std_rad_m != 0.25  # g kept as it was
