@@ -22,7 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_core.frames import TWO_PI, bit_direction_i, cross, inclination_azimuth, norm, wrap_to_pi
+from sim_core.frames import (
+    TWO_PI,
+    bit_direction_i_xyz,
+    cross,
+    inclination_azimuth,
+    norm,
+    wrap_to_pi,
+)
 
 
 @dataclass(frozen=True)
@@ -335,15 +342,16 @@ def guidance_for_targets(
 def bit_direction_jacobian(phi: float, theta: float, psi: float, alpha_rad: float) -> np.ndarray:
     """∂(bit direction in {I})/∂(φ, θ, ψ), 3×3 (central differences of `bit_direction_i`)."""
     h = 1e-6
-    x = np.array([phi, theta, psi], dtype=float)
-    jac = np.empty((3, 3))
+    x = (float(phi), float(theta), float(psi))
+    cols = []
     for j in range(3):
-        e = np.zeros(3)
-        e[j] = h
-        jac[:, j] = (
-            bit_direction_i(*(x + e), alpha_rad) - bit_direction_i(*(x - e), alpha_rad)
-        ) / (2.0 * h)
-    return jac
+        # x ± h·e_j elementwise over floats, as numpy's x ± e (the other angles ± 0.0)
+        up = [v + (h if i == j else 0.0) for i, v in enumerate(x)]
+        down = [v - (h if i == j else 0.0) for i, v in enumerate(x)]
+        a = bit_direction_i_xyz(*up, alpha_rad)
+        b = bit_direction_i_xyz(*down, alpha_rad)
+        cols.append([(ai - bi) / (2.0 * h) for ai, bi in zip(a, b, strict=True)])
+    return np.array(cols).T.copy()
 
 
 def position_direction_cov(

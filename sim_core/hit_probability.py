@@ -149,7 +149,7 @@ def _ball_squares(mean_3d: np.ndarray, cov_3d: np.ndarray) -> np.ndarray:
 
 
 def _fraction_within(squares: np.ndarray, radius_m: float) -> float:
-    return float(np.mean(squares <= radius_m**2))
+    return float((squares <= radius_m**2).mean())  # np.mean's own method
 
 
 @dataclass(frozen=True)
@@ -164,6 +164,7 @@ class Crossing:
     arc_length_m: float  # from the bit to the crossing, m (0 at the target's depth)
     offset_3d: np.ndarray | None = None  # at the well's end short of the plane: p_end − T
     cov_3d: np.ndarray | None = None  # and its 3-D covariance, m²
+    basis: np.ndarray | None = None  # plane_basis(normal_i) when known (2, 3)
 
     @property
     def miss_m(self) -> float:
@@ -175,7 +176,7 @@ class Crossing:
     def sigma_m(self) -> float:
         """√(trace) of the crossing covariance, m."""
         cov = self.cov_2d if self.cov_3d is None else self.cov_3d
-        return math.sqrt(max(float(np.trace(cov)), 0.0))
+        return math.sqrt(max(float(cov.trace()), 0.0))  # np.trace's own method
 
     def probability(self, radius_m: float) -> float:
         """P(the bit passes within `radius_m` of the target)."""
@@ -263,13 +264,14 @@ def forecast_crossing(
     if at_end:  # the well ends short of the target plane: the end point, in 3-D
         cov += (noise.w_pos_m2_s * time_s) * _outer(t_c, t_c)  # along the hole too
         basis = plane_basis(t_c)
-        return Crossing(k, c, basis @ (c - tgt), basis @ cov @ basis.T, t_c, s, c - tgt, cov)
+        off, cov_2d = basis @ (c - tgt), basis @ cov @ basis.T
+        return Crossing(k, c, off, cov_2d, t_c, s, c - tgt, cov, basis=basis)
     basis = plane_basis(t_c)
     off = basis @ (c - tgt)
     if s == 0.0:  # closest approach of the straight line through p along t
         c = p + along * t
         off = basis @ (c - tgt)
-    return Crossing(k, c, off, basis @ cov @ basis.T, t_c, s)
+    return Crossing(k, c, off, basis @ cov @ basis.T, t_c, s, basis=basis)
 
 
 def _arc_length_to_tvd(p: np.ndarray, t: np.ndarray, n: np.ndarray, kappa: float, tvd: float):
@@ -392,15 +394,15 @@ def target_hit(
         sigma_m=c.sigma_m,
         arc_length_m=c.arc_length_m,
         at_depth=at_depth,
-        crossing_i=tuple(float(v) for v in c.point_i),
-        crossing_cov_i=tuple(float(v) for v in sym3_parts(cov)),
+        crossing_i=tuple(c.point_i.tolist()),
+        crossing_cov_i=tuple(sym3_parts(cov).tolist()),
     )
 
 
 def crossing_cov_i(c: Crossing) -> np.ndarray:
     """The crossing's in-plane covariance as a 3×3 matrix in {I} (m², rank 2: it lies in the
     target plane, normal to the hole direction at the crossing)."""
-    basis = plane_basis(c.normal_i)
+    basis = plane_basis(c.normal_i) if c.basis is None else c.basis
     return basis.T @ np.asarray(c.cov_2d, dtype=float) @ basis
 
 

@@ -10,11 +10,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim_core.frames import tangent_from_inclination_azimuth
+from sim_core.frames import bit_direction_i, tangent_from_inclination_azimuth
 from sim_core.guidance import (
     TargetGuidance,
     arc_to_target,
     bend_direction_from_tool_face,
+    bit_direction_jacobian,
     guidance_for_targets,
     high_side_i,
     tool_face_gravity,
@@ -292,3 +293,29 @@ def test_the_fast_constructions_are_those_of_the_dataclass():
         std = g.with_std(0.25, 0.5)
         assert std == dataclasses.replace(g, dls_required_std_rad_m=0.25, tool_face_std_rad=0.5)
         assert list(vars(std)) == names and g.dls_required_std_rad_m != 0.25  # g kept as it was
+
+
+def _jacobian_by_arrays(phi, theta, psi, alpha):
+    """`bit_direction_jacobian` as numpy arrays (the form before it went over floats)."""
+    h = 1e-6
+    x = np.array([phi, theta, psi], dtype=float)
+    jac = np.empty((3, 3))
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = h
+        jac[:, j] = (bit_direction_i(*(x + e), alpha) - bit_direction_i(*(x - e), alpha)) / (
+            2.0 * h
+        )
+    return jac
+
+
+_ANGLE = st.one_of(
+    st.floats(-7.0, 7.0, allow_nan=False), st.sampled_from([0.0, -0.0, 1e-300, -1e-300])
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_ANGLE, _ANGLE, _ANGLE, st.floats(0.0, 0.1))
+def test_the_bit_direction_jacobian_over_floats_is_the_arrays_bit_for_bit(phi, theta, psi, a):
+    jac = bit_direction_jacobian(phi, theta, psi, a)
+    assert jac.tobytes() == _jacobian_by_arrays(phi, theta, psi, a).tobytes()
