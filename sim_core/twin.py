@@ -286,7 +286,9 @@ class Twin:
             imu_theta=m.imu_theta,
             imu_psi=m.imu_psi,
             est_pos_i=fix.bit_i,
-            est_bit_pos_i=fix.bit_i - max(0.0, est.md_m - est.bit_md_m) * fix.tangent_i,
+            est_bit_pos_i=up_the_hole_i(
+                fix.bit_i, fix.tangent_i, max(0.0, est.md_m - est.bit_md_m)
+            ),
             est_euler=est.x[3:6].copy(),
             est_inc_rad=inc,
             est_az_rad=az,
@@ -373,6 +375,14 @@ def _imu_kernel(source: Source) -> str | None:
     """Which path reads a simulated thesis-mode IMU ("numba" or "python"); None otherwise."""
     imu = getattr(source, "imu", None)
     return imu.kernel if imu is not None and imu.cfg.imu_mode == "thesis" else None
+
+
+def up_the_hole_i(bit_i: np.ndarray, tangent_i: np.ndarray, off_m: float) -> np.ndarray:
+    """The point `off_m` (m) up the hole from `bit_i` along the unit `tangent_i` ({I}, m):
+    `bit_i − off_m·tangent_i`, the same elementwise products and differences over floats."""
+    bx, by, bz = bit_i.tolist()
+    tx, ty, tz = tangent_i.tolist()
+    return np.array((bx - off_m * tx, by - off_m * ty, bz - off_m * tz))
 
 
 def truth_record(truth: PlantState, bit_i: np.ndarray) -> TruthRecord:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
-from sim_core.twin import Twin
+from sim_core.twin import Twin, up_the_hole_i
 from tests.conftest import run_scenario
 
 
@@ -197,3 +199,13 @@ def test_a_checkpoint_can_abandon_the_build_and_changes_nothing_otherwise(scenar
         a, b = checked.step(), plain.step()
     np.testing.assert_array_equal(a.est_pos_i, b.est_pos_i)
     assert a.t_s == b.t_s and a.mode == b.mode
+
+
+_F = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, -0.0]))
+_V3 = st.lists(_F, min_size=3, max_size=3).map(np.array)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@given(_V3, _V3, st.one_of(st.floats(0.0, 10.0), st.just(0.0)))
+def test_up_the_hole_is_the_array_expression_bit_for_bit(bit, tangent, off):
+    assert up_the_hole_i(bit, tangent, off).tobytes() == (bit - off * tangent).tobytes()
