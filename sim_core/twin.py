@@ -42,7 +42,7 @@ from sim_core.shadow import ShadowModel
 from sim_core.sources import SimulatedRig, Source
 from sim_core.supervisor import END_MODES, Mode, Supervisor
 from sim_core.survey_mode import SurveyRecord, SurveyStage, sensor_offset_m
-from sim_core.telemetry import Frame, ShadowRecord, TargetPassed, TruthRecord, sym3_parts
+from sim_core.telemetry import Frame, ShadowRecord, TargetPassed, TruthRecord
 
 
 class Twin:
@@ -285,7 +285,9 @@ class Twin:
             imu_theta=m.imu_theta,
             imu_psi=m.imu_psi,
             est_pos_i=fix.bit_i,
-            est_bit_pos_i=fix.bit_i - max(0.0, est.md_m - est.bit_md_m) * fix.tangent_i,
+            est_bit_pos_i=up_the_hole_i(
+                fix.bit_i, fix.tangent_i, max(0.0, est.md_m - est.bit_md_m)
+            ),
             est_euler=est.x[3:6].copy(),
             est_inc_rad=inc,
             est_az_rad=az,
@@ -293,7 +295,7 @@ class Twin:
             est_bit_md_m=est.bit_md_m,
             est_rop_m_s=est.rop_m_s,
             est_bias=est.bias,
-            est_pos_var_m2=float(est.p_diag[0:3].sum()),
+            est_pos_var_m2=float(np.add.reduce(est.p_diag[0:3])),  # `.sum()`'s own reduction
             on_bottom=est.on_bottom,
             cmd_td_rpm=cmd.td_rpm,
             cmd_hm_rpm=cmd.hm_rpm,
@@ -314,8 +316,8 @@ class Twin:
             guidance=floor.estimate,
             guidance_truth=floor.truth,
             guidance_survey=floor.survey,
-            est_pos_cov_i=None if est.p is None else sym3_parts(est.pos_cov_i),
-            est_euler_cov=None if est.p is None else sym3_parts(est.p[3:6, 3:6]),
+            est_pos_cov_i=None if est.p is None else est.pos_cov_i_parts,
+            est_euler_cov=est.euler_cov_parts,
             est_acc_bias=est.acc_bias,
             est_roll_bias_rad=est.mag_bias_rad,
             hits=floor.hits,
@@ -372,6 +374,14 @@ def _imu_kernel(source: Source) -> str | None:
     """Which path reads a simulated thesis-mode IMU ("numba" or "python"); None otherwise."""
     imu = getattr(source, "imu", None)
     return imu.kernel if imu is not None and imu.cfg.imu_mode == "thesis" else None
+
+
+def up_the_hole_i(bit_i: np.ndarray, tangent_i: np.ndarray, off_m: float) -> np.ndarray:
+    """The point `off_m` (m) up the hole from `bit_i` along the unit `tangent_i` ({I}, m):
+    `bit_i − off_m·tangent_i`, the same elementwise products and differences over floats."""
+    bx, by, bz = bit_i.tolist()
+    tx, ty, tz = tangent_i.tolist()
+    return np.array((bx - off_m * tx, by - off_m * ty, bz - off_m * tz))
 
 
 def truth_record(truth: PlantState, bit_i: np.ndarray) -> TruthRecord:
